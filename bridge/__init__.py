@@ -1,0 +1,1 @@
+"""Bridge: typed messages and Zenoh transport shared by every node."""

@@ -1,0 +1,1 @@
+"""Perception: depth frames to hand states (see DESIGN.md)."""

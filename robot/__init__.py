@@ -1,0 +1,1 @@
+"""Robot: URDF model, IK (Pinocchio), trajectories (Ruckig), PyBullet sim, controller."""

@@ -1,0 +1,1 @@
+"""Scenarios: demos, benchmarks and the command line."""

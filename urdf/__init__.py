@@ -1,0 +1,1 @@
+"""Robot and scene description files (URDF), shipped as package data."""
