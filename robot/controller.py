@@ -1,0 +1,225 @@
+"""The arm controller: pose targets at any rate in, jerk-limited joint commands out.
+
+Each control tick (`step`) runs: stale check → workspace clamp → one bounded
+IK step of a joint reference `q_ref` toward the target (speed scaled near
+singularities and by the external safety scale) → Ruckig toward `q_ref`.
+A bad target is rejected with `InvalidTarget` and counted; the arm keeps its
+last safe target. Far moves (`move_to`) use the full IK solve and a
+point-to-point Ruckig move.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from robot.errors import InvalidTarget
+from robot.ik import IkConfig, IkStatus, check_pose, ik_step, pose_from, solve_ik_far
+from robot.model import ArmModel
+from robot.safety import SafetyConfig, Status
+from robot.trajectory import JointTrajectory, TrajectoryLimits
+
+
+class Mode(Enum):
+    """What the controller is doing."""
+
+    HOLD = "hold"  # at rest or braking to rest
+    SERVO = "servo"  # following streamed pose targets
+    MOVE = "move"  # point-to-point joint move to a solved goal
+
+
+@dataclass
+class ControllerConfig:
+    """Settings of the controller."""
+
+    dt_s: float = 1e-3  # control period [s]
+    a_max: float = 8.0  # joint acceleration limit [rad/s^2]
+    j_max: float = 80.0  # joint jerk limit [rad/s^3]
+    servo_gain: float = 60.0  # [1/s] fraction of the pose error removed per second
+    ik: IkConfig = field(default_factory=IkConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    gripper_open: float = 0.03  # [m] per finger
+
+
+class Tick(NamedTuple):
+    """What one control tick commands."""
+
+    q: np.ndarray  # [rad] commanded joint positions
+    dq: np.ndarray  # [rad/s]
+    ddq: np.ndarray  # [rad/s^2]
+    finger: float  # [m] commanded finger position (each finger)
+    status: Status
+    mode: Mode
+    target_stamp_ns: int  # stamp of the target this tick used (0: none)
+
+
+class Controller:
+    """Streams IK + Ruckig at the control period; see the module docstring.
+
+    Args:
+        arm: the kinematic model.
+        q0: initial joint positions [rad] (the arm is at rest there).
+        config: settings.
+    """
+
+    def __init__(self, arm: ArmModel, q0: np.ndarray, config: ControllerConfig | None = None):
+        self.arm = arm
+        self.config = cfg = config or ControllerConfig()
+        limits = TrajectoryLimits.for_arm(
+            arm.limits.v_max, cfg.a_max, cfg.j_max, q_min=arm.limits.q_min,
+            q_max=arm.limits.q_max, grip_range=(0.0, arm.finger_travel),
+        )
+        self.traj = JointTrajectory(limits, cfg.dt_s, np.append(q0, cfg.gripper_open))
+        self.q_ref = np.array(q0, dtype=float)
+        self.dq_ref = np.zeros(arm.nq)  # [rad/s] velocity of the reference, fed to Ruckig
+        self.ddq_ref = np.zeros(arm.nq)  # [rad/s^2] its acceleration, fed to Ruckig
+        self.finger_target = cfg.gripper_open
+        self.mode = Mode.HOLD
+        self.target: pin.SE3 | None = None
+        self.target_stamp_ns = 0
+        self.speed_scale = 1.0
+        self.rejected: Counter[str] = Counter()
+        self.status_counts: Counter[Status] = Counter()
+        self._manip_prev = np.inf
+        self._move_goal: np.ndarray | None = None
+
+    # -- inputs ----------------------------------------------------------------------------
+    def set_target(self, p_world, quat_xyzw, stamp_ns: int) -> None:
+        """Stream a TCP pose target (world frame) captured at `stamp_ns`.
+
+        Raises:
+            InvalidTarget: NaN/inf, wrong shape, bad quaternion, or a stamp older than the last.
+        """
+        try:
+            target = pose_from(p_world, quat_xyzw)
+            if stamp_ns < self.target_stamp_ns:
+                raise InvalidTarget(
+                    f"target stamp {stamp_ns} is older than the last one {self.target_stamp_ns}"
+                )
+        except InvalidTarget as exc:
+            self.rejected[type(exc).__name__ + ":" + str(exc).split(":")[0]] += 1
+            raise
+        if self.mode is not Mode.SERVO:
+            # resume from the arm's commanded state (it may still be braking): no jump
+            self.q_ref = self.traj.position[:7]
+            self.dq_ref = self.traj.velocity[:7]
+            self.ddq_ref = self.traj.acceleration[:7]
+            self._manip_prev = np.inf
+        self.target, self.target_stamp_ns, self.mode = target, int(stamp_ns), Mode.SERVO
+
+    def set_gripper(self, finger_m: float) -> None:
+        """Finger position target [m] for each finger (0 = closed)."""
+        if not np.isfinite(finger_m):
+            self.rejected["gripper:not finite"] += 1
+            raise InvalidTarget(f"gripper target must be finite, got {finger_m}")
+        self.finger_target = float(np.clip(finger_m, 0.0, self.arm.finger_travel))
+
+    def move_to(self, target: pin.SE3, rng: np.random.Generator | None = None) -> bool:
+        """Plan a far move: full IK solve, then a point-to-point joint move. False if unreachable."""
+        check_pose(target)
+        res = solve_ik_far(self.arm, self.traj.position[:7], target, self.config.ik, rng=rng)
+        if res.status is not IkStatus.CONVERGED:
+            return False
+        self._move_goal = res.q
+        self.mode = Mode.MOVE
+        return True
+
+    def hold(self) -> None:
+        """Decelerate smoothly and stay (the fist / stop command)."""
+        if self.mode is not Mode.HOLD:
+            self.traj.stop()
+        self.mode = Mode.HOLD
+
+    def set_speed_scale(self, scale: float) -> None:
+        """External speed scale in [0, 1] (e.g. human proximity)."""
+        self.speed_scale = float(np.clip(scale, 0.0, 1.0)) if np.isfinite(scale) else 0.0
+
+    # -- control tick ----------------------------------------------------------------------
+    def step(self, now_ns: int) -> Tick:
+        """One control period: returns the commanded joint state and the status."""
+        status = Status.OK
+        if self.mode is Mode.SERVO:
+            status = self._servo(now_ns)
+        if self.mode is Mode.MOVE and self._move_goal is not None:
+            state = self.traj.update(np.append(self._move_goal, self.finger_target))
+            if state.finished:
+                self.mode = Mode.HOLD
+        elif self.mode is Mode.SERVO:
+            state = self.traj.update(
+                np.append(self.q_ref, self.finger_target), np.append(self.dq_ref, 0.0),
+                np.append(self.ddq_ref, 0.0),
+            )
+        else:
+            state = self._hold_update()
+            status = Status.STALE_INPUT if status is Status.STALE_INPUT else Status.HOLD
+        if self.speed_scale < 1.0 and status is Status.OK:
+            status = Status.DECELERATE_FOR_PROXIMITY
+        self.status_counts[status] += 1
+        return Tick(
+            state.position[:7], state.velocity[:7], state.acceleration[:7],
+            float(state.position[7]), status, self.mode, self.target_stamp_ns,
+        )
+
+    def _hold_update(self):
+        if self.traj.stopping:
+            state = self.traj.update()
+            if self.traj.at_rest():
+                hold_at = state.position.copy()
+                hold_at[7] = self.finger_target
+                self.traj.reset(state.position)
+                self.traj.update(hold_at)
+            return state
+        pos = self.traj.position
+        pos[7] = self.finger_target
+        return self.traj.update(pos)
+
+    def _servo(self, now_ns: int) -> Status:
+        cfg = self.config
+        target = self.target
+        if target is None:
+            self.hold()
+            return Status.HOLD
+        if now_ns - self.target_stamp_ns > round(cfg.safety.stale_timeout_s * 1e9):
+            self.hold()
+            return Status.STALE_INPUT
+        status = Status.OK
+        p_clamped, clamped = cfg.safety.workspace.clamp(target.translation)
+        if clamped:
+            target = pin.SE3(target.rotation, p_clamped)
+            status = Status.WORKSPACE_BOUND
+        sing = cfg.safety.singularity
+        sing_scale = sing.scale(self._manip_prev) if np.isfinite(self._manip_prev) else 1.0
+        gain = min(1.0, cfg.servo_gain * cfg.dt_s)
+        scale = self.speed_scale * max(sing_scale, cfg.safety.min_singularity_scale)
+        res = ik_step(
+            self.arm, self.q_ref, target, cfg.ik, cfg.dt_s, scale, gain=gain, dq_prev=self.dq_ref
+        )
+        if res.manipulability < sing.halt and res.manipulability < self._manip_prev:
+            status = Status.HALT_FOR_SINGULARITY  # moving deeper into it: keep q_ref
+            self._set_ref(self.q_ref)
+        else:
+            self._set_ref(res.q)
+            if res.status is IkStatus.UNREACHABLE and status is Status.OK:
+                status = Status.UNREACHABLE
+            elif sing_scale < 1.0 and status is Status.OK:
+                status = Status.DECELERATE_FOR_SINGULARITY
+            elif status is Status.OK and self._at_joint_bound():
+                status = Status.JOINT_BOUND
+        self._manip_prev = res.manipulability
+        return status
+
+    def _set_ref(self, q_new: np.ndarray) -> None:
+        dt = self.config.dt_s
+        dq_new = (q_new - self.q_ref) / dt
+        self.ddq_ref = (dq_new - self.dq_ref) / dt
+        self.dq_ref, self.q_ref = dq_new, q_new
+
+    def _at_joint_bound(self) -> bool:
+        lim, m = self.arm.limits, self.config.ik.limit_margin + 1e-4
+        return bool(np.any(self.q_ref <= lim.q_min + m) or np.any(self.q_ref >= lim.q_max - m))
+

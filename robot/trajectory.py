@@ -1,0 +1,235 @@
+"""Jerk-limited online trajectories for the 7 arm joints and the gripper (Ruckig).
+
+`JointTrajectory.update(target)` is called once per control period with a
+target that may change every tick; it returns the next commanded state.
+`stop()` switches to Ruckig's velocity interface with a zero target, which
+brakes to rest within the acceleration and jerk limits. Position limits are
+not enforced by the community Ruckig (it ignores `max_position`), and a
+jerk-limited follower can overshoot a reference that reverses near a limit.
+So each update is checked by a safety filter: if a DoF could no longer brake
+to rest inside its limits from the new state (`robot.braking`), the tick is
+computed again from the previous, safe state with that DoF braking. Braking
+from a safe state stays safe, so the positions never leave the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from ruckig import (
+    ControlInterface,
+    InputParameter,
+    OutputParameter,
+    Result,
+    Ruckig,
+    RuckigError,
+    Synchronization,
+)
+
+from robot.braking import stop_position
+from robot.errors import TrajectoryError
+
+RESULT_NAMES = {int(v): k for k, v in Result.__members__.items()}
+
+
+@dataclass(frozen=True)
+class TrajectoryLimits:
+    """Kinematic limits per degree of freedom (7 joints [rad], then the gripper [m])."""
+
+    v_max: np.ndarray  # [rad/s | m/s]
+    a_max: np.ndarray  # [rad/s^2 | m/s^2]
+    j_max: np.ndarray  # [rad/s^3 | m/s^3]
+    p_min: np.ndarray | None = None  # [rad | m] position limits kept by the safety filter
+    p_max: np.ndarray | None = None
+
+    @staticmethod
+    def for_arm(
+        v_arm: np.ndarray, a_arm: float | np.ndarray = 8.0, j_arm: float | np.ndarray = 80.0,
+        v_grip: float = 0.1, a_grip: float = 1.0, j_grip: float = 20.0,
+        q_min: np.ndarray | None = None, q_max: np.ndarray | None = None,
+        grip_range: tuple[float, float] = (-np.inf, np.inf),
+    ) -> TrajectoryLimits:
+        """Limits for 7 arm joints (velocity from the URDF) plus one gripper DoF."""
+        v = np.append(np.asarray(v_arm, dtype=float), v_grip)
+        a = np.append(np.broadcast_to(np.asarray(a_arm, dtype=float), (7,)), a_grip)
+        j = np.append(np.broadcast_to(np.asarray(j_arm, dtype=float), (7,)), j_grip)
+        lo = None if q_min is None else np.append(q_min, grip_range[0])
+        hi = None if q_max is None else np.append(q_max, grip_range[1])
+        return TrajectoryLimits(v, a, j, lo, hi)
+
+
+class TrajectoryState(NamedTuple):
+    """Commanded state after one update."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    finished: bool  # at rest on the target (or stopped)
+
+
+class JointTrajectory:
+    """Online Ruckig generator at a fixed control period.
+
+    Args:
+        limits: per-DoF limits; the number of DoF follows from them.
+        dt_s: control period [s].
+        q0: initial position (at rest).
+    """
+
+    LIMIT_BUFFER = 1e-6  # [rad | m] kept inside the position limits against round-off
+
+    def __init__(self, limits: TrajectoryLimits, dt_s: float, q0: np.ndarray):
+        self.limits = limits
+        self.dt_s = dt_s
+        self.dofs = len(limits.v_max)
+        self._otg = Ruckig(self.dofs, dt_s)
+        self._inp = InputParameter(self.dofs)
+        self._out = OutputParameter(self.dofs)
+        inp = self._inp
+        inp.max_velocity = limits.v_max.tolist()
+        inp.max_acceleration = limits.a_max.tolist()
+        inp.max_jerk = limits.j_max.tolist()
+        self._position_interface = [ControlInterface.Position] * self.dofs
+        self.filter_interventions = 0  # ticks on which the safety filter made a DoF brake
+        self.reset(q0)
+
+    def reset(self, q: np.ndarray) -> None:
+        """Put the generator at rest at `q` (e.g. after teleporting the robot)."""
+        zeros = [0.0] * self.dofs
+        inp = self._inp
+        inp.current_position = np.asarray(q, dtype=float).tolist()
+        inp.current_velocity = zeros
+        inp.current_acceleration = zeros
+        inp.target_position = inp.current_position
+        inp.target_velocity = zeros
+        inp.target_acceleration = zeros
+        inp.control_interface = ControlInterface.Position
+        self.stopping = False
+
+    @property
+    def position(self) -> np.ndarray:
+        """Current commanded position."""
+        return np.array(self._inp.current_position)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Current commanded velocity."""
+        return np.array(self._inp.current_velocity)
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """Current commanded acceleration."""
+        return np.array(self._inp.current_acceleration)
+
+    def update(
+        self, target: np.ndarray | None = None, target_velocity: np.ndarray | None = None,
+        target_acceleration: np.ndarray | None = None,
+    ) -> TrajectoryState:
+        """Advance one control period toward `target` (None: keep the last target or stop).
+
+        Without `target_velocity` this is a point-to-point move to rest, all DoF
+        time-synchronized. With it (and `target_acceleration`, default zero) the
+        generator follows a moving reference, each DoF time-optimal on its own:
+        without the reference's velocity and acceleration Ruckig would plan to
+        stop at every sample and lag behind (25 mrad on a slow sinusoid, against
+        0.5 mrad with them). Both are clipped to the limits.
+
+        Raises:
+            TrajectoryError: Ruckig returned an error code (named in the message).
+        """
+        inp = self._inp
+        if target is not None:
+            if self.stopping:
+                inp.control_interface = ControlInterface.Position
+                self.stopping = False
+            inp.target_position = target.tolist()
+            lim = self.limits
+            if target_velocity is None:
+                inp.target_velocity = [0.0] * self.dofs
+                inp.target_acceleration = [0.0] * self.dofs
+                inp.synchronization = Synchronization.Time
+            else:
+                # 0.98: keep Ruckig's own validity check (v + a^2 / 2j <= v_max) satisfied.
+                v = np.clip(target_velocity, -0.98 * lim.v_max, 0.98 * lim.v_max)
+                acc = np.zeros(self.dofs) if target_acceleration is None else target_acceleration
+                a_ok = np.minimum(lim.a_max, np.sqrt(2 * lim.j_max * (0.98 * lim.v_max - np.abs(v))))
+                inp.target_velocity = v.tolist()
+                inp.target_acceleration = np.clip(acc, -a_ok, a_ok).tolist()
+                inp.synchronization = Synchronization.No
+        try:
+            result = self._otg.update(inp, self._out)
+        except RuckigError:
+            # Velocity residue of ~1e-16 with the target at the current position makes
+            # Ruckig's profile search fail; snap such residue to zero and try once more.
+            self._snap_residue()
+            try:
+                result = self._otg.update(inp, self._out)
+            except RuckigError as exc:  # input validation raises instead of returning -100
+                code = int(Result.ErrorInvalidInput)
+                raise TrajectoryError(code, RESULT_NAMES[code], str(exc).strip()) from exc
+        code = int(result)
+        if code < 0:
+            raise TrajectoryError(code, RESULT_NAMES.get(code, "unknown"), f"target={target}")
+        if self.limits.p_min is not None and not self.stopping:
+            code = self._filter(code)
+        self._out.pass_to_input(inp)
+        return TrajectoryState(
+            np.array(self._out.new_position),
+            np.array(self._out.new_velocity),
+            np.array(self._out.new_acceleration),
+            code == int(Result.Finished),
+        )
+
+    def _filter(self, code: int) -> int:
+        """Redo this tick with braking on every DoF that could not stop inside its limits."""
+        lim, out = self.limits, self._out
+        stop = stop_position(
+            np.array(out.new_position), np.array(out.new_velocity),
+            np.array(out.new_acceleration), lim.a_max, lim.j_max,
+        )
+        unsafe = (stop > lim.p_max - self.LIMIT_BUFFER) | (stop < lim.p_min + self.LIMIT_BUFFER)
+        if not unsafe.any():
+            return code
+        self.filter_interventions += 1
+        inp = self._inp
+        saved = (inp.target_velocity, inp.target_acceleration, inp.synchronization)
+        inp.per_dof_control_interface = [
+            ControlInterface.Velocity if u else ControlInterface.Position for u in unsafe
+        ]
+        vel = np.where(unsafe, 0.0, saved[0])
+        acc = np.where(unsafe, 0.0, saved[1])
+        inp.target_velocity, inp.target_acceleration = vel.tolist(), acc.tolist()
+        inp.synchronization = Synchronization.No
+        try:
+            code = int(self._otg.update(inp, out))
+        finally:
+            inp.per_dof_control_interface = self._position_interface
+            inp.target_velocity, inp.target_acceleration, inp.synchronization = saved
+        if code < 0:
+            raise TrajectoryError(code, RESULT_NAMES.get(code, "unknown"), "while braking")
+        return code
+
+    def _snap_residue(self, tol: float = 1e-12) -> None:
+        inp = self._inp
+        for name in ("current_velocity", "current_acceleration"):
+            values = np.array(getattr(inp, name))
+            values[np.abs(values) < tol] = 0.0
+            setattr(inp, name, values.tolist())
+
+    def stop(self) -> None:
+        """Brake to rest within the acceleration and jerk limits from the next update on."""
+        inp = self._inp
+        inp.control_interface = ControlInterface.Velocity
+        zeros = [0.0] * self.dofs
+        inp.target_velocity = zeros
+        inp.target_acceleration = zeros
+        self.stopping = True
+
+    def at_rest(self, tol: float = 1e-9) -> bool:
+        """Whether the commanded velocity and acceleration are (numerically) zero."""
+        inp = self._inp
+        return bool(
+            np.abs(inp.current_velocity).max() <= tol and np.abs(inp.current_acceleration).max() <= tol
+        )

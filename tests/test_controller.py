@@ -1,0 +1,165 @@
+"""Controller: tracking in the sim, hold, stale input, bad targets, randomized stress."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from robot.controller import Controller, ControllerConfig, Mode
+from robot.errors import InvalidTarget
+from robot.safety import Status
+
+DT_NS = 1_000_000
+
+
+def _quat(T: pin.SE3) -> np.ndarray:
+    return pin.Quaternion(T.rotation).coeffs()  # x, y, z, w
+
+
+def test_follows_a_circle_in_the_sim_with_small_rms_error(arm, world):
+    """The TCP measured by PyBullet (not our FK) stays within a few mm of a 0.16 m/s circle."""
+    q0 = arm.q_home()
+    ctl = Controller(arm, q0)
+    world.reset_arm(q0, 0.03)
+    T0 = arm.fk(q0)
+    centre, r, period = T0.translation + [0, 0, 0.1], 0.1, 4.0
+    errs = []
+    for k in range(7000):
+        t = k * 1e-3
+        ramp = min(1.0, t)
+        p = centre + r * ramp * np.array([0, np.sin(2 * np.pi * t / period),
+                                          np.cos(2 * np.pi * t / period) - 1])
+        ctl.set_target(p, _quat(T0), k * DT_NS)
+        tick = ctl.step(k * DT_NS)
+        world.command(tick.q, tick.dq, tick.finger)
+        world.step()
+        if t > 2.0:
+            errs.append(np.linalg.norm(world.link_pose("tcp")[0] - p))
+    assert np.sqrt(np.mean(np.square(errs))) < 5e-3
+
+
+def test_hold_decelerates_to_rest_and_stays(arm):
+    ctl = Controller(arm, arm.q_home())
+    T0 = arm.fk(arm.q_home())
+    goal = T0.translation + [0.0, 0.3, 0.0]
+    for k in range(400):
+        ctl.set_target(goal, _quat(T0), k * DT_NS)
+        tick = ctl.step(k * DT_NS)
+    assert np.abs(tick.dq).max() > 0.1
+    ctl.hold()
+    for k in range(400, 1400):
+        tick = ctl.step(k * DT_NS)
+    assert tick.mode is Mode.HOLD and tick.status is Status.HOLD
+    assert np.abs(tick.dq).max() < 1e-9
+    q_rest = tick.q
+    for k in range(1400, 1600):
+        tick = ctl.step(k * DT_NS)
+    np.testing.assert_allclose(tick.q, q_rest, atol=1e-12)
+
+
+def test_stale_input_stops_smoothly_and_resumes_without_a_jump(arm):
+    ctl = Controller(arm, arm.q_home())
+    T0 = arm.fk(arm.q_home())
+    goal = T0.translation + [0.0, 0.3, 0.0]
+    for k in range(300):
+        ctl.set_target(goal, _quat(T0), k * DT_NS)
+        ctl.step(k * DT_NS)
+    last_stamp = 299 * DT_NS
+    statuses, qs = [], []
+    for k in range(300, 1300):  # no more targets
+        tick = ctl.step(k * DT_NS)
+        statuses.append(tick.status)
+        qs.append(tick.q)
+    first_stale = statuses.index(Status.STALE_INPUT)
+    assert (300 + first_stale) * DT_NS - last_stamp > 0.15e9  # after the timeout, not before
+    assert (300 + first_stale) * DT_NS - last_stamp <= 0.152e9
+    assert np.abs(tick.dq).max() < 1e-9  # at rest
+    # resume: the first commanded step is a small continuation, not a jump to an old target
+    ctl.set_target(goal, _quat(T0), 1300 * DT_NS)
+    tick2 = ctl.step(1300 * DT_NS)
+    assert np.abs(tick2.q - qs[-1]).max() < 1e-4
+
+
+def test_bad_targets_are_rejected_counted_and_the_last_safe_target_kept(arm):
+    ctl = Controller(arm, arm.q_home())
+    T0 = arm.fk(arm.q_home())
+    good = T0.translation + [0.0, 0.05, 0.0]
+    ctl.set_target(good, _quat(T0), 0)
+    for bad in ([np.nan, 0, 0], [0, 0, np.inf], [1, 2]):
+        with pytest.raises(InvalidTarget):
+            ctl.set_target(bad, _quat(T0), DT_NS)
+    with pytest.raises(InvalidTarget, match="older"):
+        ctl.set_target(good, _quat(T0), -5)
+    assert sum(ctl.rejected.values()) == 4
+    for k in range(1500):
+        ctl.set_target(good, _quat(T0), k * DT_NS)
+        ctl.step(k * DT_NS)
+    np.testing.assert_allclose(arm.fk(ctl.traj.position[:7]).translation, good, atol=2e-4)
+
+
+def test_workspace_clamp_keeps_the_tcp_in_the_box(arm):
+    cfg = ControllerConfig()
+    ctl = Controller(arm, arm.q_home(), cfg)
+    T0 = arm.fk(arm.q_home())
+    below_table = np.array([0.6, 0.0, -0.3])
+    seen = set()
+    for k in range(3000):
+        ctl.set_target(below_table, _quat(T0), k * DT_NS)
+        seen.add(ctl.step(k * DT_NS).status)
+    assert Status.WORKSPACE_BOUND in seen
+    z = arm.fk(ctl.traj.position[:7]).translation[2]
+    assert z >= cfg.safety.workspace.lo[2] - 1e-3
+
+
+@pytest.mark.slow
+def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm):
+    """Random reachable, unreachable, NaN and out-of-box targets, gaps, holds and far moves
+    for 10 simulated minutes at 1 kHz: the commanded trajectory never breaks a position,
+    velocity, acceleration or jerk limit (checked by finite differences) and is always finite."""
+    rng = np.random.default_rng(1234)
+    cfg = ControllerConfig()
+    ctl = Controller(arm, arm.q_home(), cfg)
+    n = 600_000
+    Q = np.empty((n, 7))
+    DQ = np.empty((n, 7))
+    DDQ = np.empty((n, 7))
+    target = arm.fk(arm.q_home())
+    sending, next_event = True, 0
+    kinds = ["reach", "reach", "reach", "unreachable", "nan", "box", "gap", "hold", "move"]
+    for k in range(n):
+        if k == next_event:
+            kind = kinds[rng.integers(len(kinds))]
+            sending = True
+            if kind == "reach":
+                target = arm.fk(arm.random_q(rng, np.radians(5)))
+            elif kind == "unreachable":
+                target = pin.SE3(pin.exp3(rng.normal(size=3)), rng.uniform(-3, 3, size=3))
+            elif kind == "box":
+                target = pin.SE3(target.rotation, np.array([0.6, 0.0, -0.5]))
+            elif kind == "nan":
+                with pytest.raises(InvalidTarget):
+                    ctl.set_target([np.nan, 0.0, 0.5], [0, 0, 0, 1], k * DT_NS)
+            elif kind == "gap":
+                sending = False
+            elif kind == "hold":
+                ctl.hold()
+                sending = False
+            elif kind == "move":
+                ctl.move_to(arm.fk(arm.random_q(rng, np.radians(5))), rng)
+                sending = False
+            next_event = k + int(rng.integers(30, 3000))
+        if sending and k % 33 == 0:
+            ctl.set_target(target.translation, _quat(target), k * DT_NS)
+        tick = ctl.step(k * DT_NS)
+        Q[k], DQ[k], DDQ[k] = tick.q, tick.dq, tick.ddq
+    assert np.isfinite(Q).all() and np.isfinite(DQ).all() and np.isfinite(DDQ).all()
+    lim = arm.limits
+    assert np.all(Q >= lim.q_min) and np.all(Q <= lim.q_max)
+    assert np.all(np.abs(DQ) <= lim.v_max * (1 + 1e-9))
+    assert np.all(np.abs(DDQ) <= cfg.a_max * (1 + 1e-9))
+    jerk = np.diff(DDQ, axis=0) / 1e-3
+    assert np.all(np.abs(jerk) <= cfg.j_max * (1 + 1e-6))
+    vel_fd = np.diff(Q, axis=0) / 1e-3
+    assert np.all(np.abs(vel_fd) <= lim.v_max * (1 + 1e-6))
+    assert ctl.status_counts[Status.OK] > 0 and ctl.status_counts[Status.STALE_INPUT] > 0
