@@ -72,7 +72,7 @@ class Controller:
         self.config = cfg = config or ControllerConfig()
         limits = TrajectoryLimits.for_arm(
             arm.limits.v_max, cfg.a_max, cfg.j_max, q_min=arm.limits.q_min,
-            q_max=arm.limits.q_max, grip_range=(0.0, arm.finger_travel),
+            q_max=arm.limits.q_max, grip_range=(-1e-3, arm.finger_travel + 1e-3),
         )
         self.traj = JointTrajectory(limits, cfg.dt_s, np.append(q0, cfg.gripper_open))
         self.q_ref = np.array(q0, dtype=float)

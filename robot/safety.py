@@ -35,7 +35,7 @@ class Status(IntEnum):
 class Workspace:
     """Axis-aligned box the TCP target is clamped into, world frame [m]."""
 
-    lo: tuple[float, float, float] = (0.15, -0.75, 0.03)
+    lo: tuple[float, float, float] = (0.15, -0.75, 0.015)  # z: fingertips 1.5 cm below the TCP
     hi: tuple[float, float, float] = (0.95, 0.75, 1.10)
 
     def clamp(self, p_world: np.ndarray) -> tuple[np.ndarray, bool]:

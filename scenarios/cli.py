@@ -1,0 +1,81 @@
+"""The `gesturearm` command line: one subcommand per job; `gesturearm CMD --help` for each."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bridge.errors import GesturearmError
+
+
+def _robot_demo(args: argparse.Namespace) -> int:
+    from scenarios.robot_demo import DemoConfig, run
+
+    cfg = DemoConfig(eight_periods=args.periods)
+    metrics = run(Path(args.out), cfg, plot=not args.no_plot)
+    print(json.dumps({k: metrics[k] for k in ("tracking_rms_mm", "limit_violations", "pick_place")},
+                     indent=2))
+    print(f"wrote {args.out}/metrics.json" + ("" if args.no_plot else f" and {args.out}/tracking.png"))
+    violations = sum(metrics["limit_violations"].values())
+    return 0 if violations == 0 and metrics["pick_place"]["success"] else 1
+
+
+def _bench(args: argparse.Namespace) -> int:
+    if args.what == "robot":
+        from scenarios.bench_robot import main
+
+        main(Path(args.json), n=args.n, seed=args.seed)
+        print(f"wrote {args.json} and {Path(args.json).with_suffix('.md')}")
+        return 0
+    raise GesturearmError(f"unknown benchmark '{args.what}'; available: robot")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="gesturearm",
+        description="A person's hands, seen by a depth camera, steer a simulated KUKA LBR "
+        "iiwa-style arm (perception -> Zenoh -> Pinocchio IK + Ruckig -> PyBullet).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    demo = sub.add_parser(
+        "robot-demo", help="the TCP follows a figure-eight, then picks and places a part",
+        description="Headless lockstep run at 1 kHz: scripted TCP targets -> IK -> Ruckig -> "
+        "PyBullet. Writes metrics.json (tracking RMS error measured in the simulator, peak "
+        "joint velocity/acceleration/jerk against their limits, pick-and-place result) and "
+        "tracking.png. Exit code 1 if a limit was broken or the part was not placed.",
+    )
+    demo.add_argument("--out", default="out/robot-demo", help="output folder (default: %(default)s)")
+    demo.add_argument("--periods", type=int, default=2, help="figure-eight laps (default: 2)")
+    demo.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    demo.set_defaults(func=_robot_demo)
+
+    bench = sub.add_parser(
+        "bench", help="benchmarks that write JSON and a markdown table",
+        description="robot: IK on 1000 tracking targets (1 cm / 5 deg away) and 1000 far "
+        "targets from random starts, against pybullet.calculateInverseKinematics on the same "
+        "targets; Ruckig update and control tick time (median and p99).",
+    )
+    bench.add_argument("what", choices=["robot"], help="which benchmark")
+    bench.add_argument("--json", required=True, help="output JSON file (a .md table is written beside)")
+    bench.add_argument("--n", type=int, default=1000, help="targets per IK case (default: 1000)")
+    bench.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    bench.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GesturearmError as exc:
+        print(f"gesturearm: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
