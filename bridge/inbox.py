@@ -1,0 +1,76 @@
+"""Validation at the boundary: decode, drop and count bad or stale samples, never raise.
+
+An `Inbox` is what a node's subscriber callback feeds: every payload is
+decoded and validated; a bad one is dropped, counted by reason and logged at
+most once per second per reason; a duplicate or older `seq` from the same key
+is dropped as `stale_seq`. The newest valid message is kept per key.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import Counter
+
+from bridge.messages import InvalidMessage, Message, decode
+
+log = logging.getLogger("gesturearm.bridge")
+
+
+class Inbox:
+    """Thread-safe latest-value store with drop counters (what a control loop reads)."""
+
+    def __init__(self, expected: type | None = None, log_period_s: float = 1.0):
+        self.expected = expected
+        self.log_period_s = log_period_s
+        self.dropped: Counter[str] = Counter()
+        self.accepted = 0
+        self._latest: dict[str, Message] = {}
+        self._last_seq: dict[str, int] = {}
+        self._last_log: dict[str, float] = {}
+        self._lock = threading.Lock()
+
+    def offer(self, key: str, payload: bytes) -> Message | None:
+        """Validate `payload` received on `key`; returns the message or None if dropped."""
+        try:
+            msg = decode(payload, self.expected)
+        except InvalidMessage as exc:
+            self._drop(exc.reason, f"{key}: {exc}")
+            return None
+        except Exception as exc:  # noqa: BLE001 - a receiver must never die on input
+            self._drop("internal_error", f"{key}: {type(exc).__name__}: {exc}")
+            return None
+        with self._lock:
+            last = self._last_seq.get(key)
+            if last is not None and msg.seq <= last:
+                stale = True
+            else:
+                stale = False
+                self._last_seq[key] = msg.seq
+                self._latest[key] = msg
+                self.accepted += 1
+        if stale:
+            self._drop("stale_seq", f"{key}: seq {msg.seq} <= last {last}")
+            return None
+        return msg
+
+    def latest(self, key: str) -> Message | None:
+        """Newest valid message on `key` (None before the first)."""
+        with self._lock:
+            return self._latest.get(key)
+
+    def reset_seq(self, key: str) -> None:
+        """Forget the last seq of `key` (a publisher restarted and counts from 0 again)."""
+        with self._lock:
+            self._last_seq.pop(key, None)
+
+    def _drop(self, reason: str, detail: str) -> None:
+        with self._lock:
+            self.dropped[reason] += 1
+            now = time.monotonic()
+            if now - self._last_log.get(reason, -1e9) < self.log_period_s:
+                return
+            self._last_log[reason] = now
+            count = self.dropped[reason]
+        log.warning("dropped message (%s, %d so far): %s", reason, count, detail[:200])

@@ -1,0 +1,297 @@
+"""The wire schema: one versioned, typed JSON message per topic, validated on receipt.
+
+Every message is a frozen dataclass with a `TYPE` tag. `encode` writes
+`{"v": SCHEMA_VERSION, "type": TYPE, ...fields}` as compact UTF-8 JSON;
+`decode` checks the envelope and every field (type, finiteness, ranges, unit
+quaternions) and raises `InvalidMessage` with a short machine-readable
+`reason` and a human message naming the field. Units: metres, radians,
+seconds, stamps in integer nanoseconds; quaternions (x, y, z, w).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, ClassVar
+
+from bridge.errors import GesturearmError
+
+SCHEMA_VERSION = 1
+MAX_PAYLOAD_BYTES = 64 * 1024
+MAX_ABS_POSITION_M = 20.0  # a sane range for any position in the world frame
+QUAT_NORM_TOL = 1e-3
+
+SIDES = ("left", "right")
+POSTURES = ("palm", "fist", "unknown")
+GESTURE_STATES = ("idle", "preparation", "pointing", "hello", "retraction")
+ASSEMBLY_GESTURES = ("none", "G1", "G2", "G3", "G4", "G5")
+ROBOT_MODES = ("hold", "servo", "move", "follow", "home", "stop")
+COMMANDS = ("follow", "hold", "home", "stop")
+
+
+class InvalidMessage(GesturearmError):
+    """A received payload that does not fit the schema; `reason` is a short drop category."""
+
+    def __init__(self, reason: str, detail: str):
+        self.reason = reason
+        super().__init__(f"{reason}: {detail}")
+
+
+def _fail(reason: str, detail: str):
+    raise InvalidMessage(reason, detail)
+
+
+# -- field checks ----------------------------------------------------------------------------
+def _int(d: dict, name: str, lo: int = 0) -> int:
+    v = d[name]
+    if not isinstance(v, int) or isinstance(v, bool):
+        _fail("wrong_type", f"'{name}' must be an integer, got {type(v).__name__}")
+    if v < lo:
+        _fail("out_of_range", f"'{name}' must be >= {lo}, got {v}")
+    return v
+
+
+def _float(d: dict, name: str, lo: float = -math.inf, hi: float = math.inf) -> float:
+    v = d[name]
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        _fail("wrong_type", f"'{name}' must be a number, got {type(v).__name__}")
+    v = float(v)
+    if not math.isfinite(v):
+        _fail("not_finite", f"'{name}' is {v}")
+    if not lo <= v <= hi:
+        _fail("out_of_range", f"'{name}' must be in [{lo}, {hi}], got {v}")
+    return v
+
+
+def _bool(d: dict, name: str) -> bool:
+    v = d[name]
+    if not isinstance(v, bool):
+        _fail("wrong_type", f"'{name}' must be true or false, got {type(v).__name__}")
+    return v
+
+
+def _str(d: dict, name: str, choices: tuple[str, ...] | None = None, max_len: int = 128) -> str:
+    v = d[name]
+    if not isinstance(v, str):
+        _fail("wrong_type", f"'{name}' must be a string, got {type(v).__name__}")
+    if choices is not None and v not in choices:
+        _fail("out_of_range", f"'{name}' must be one of {', '.join(choices)}; got '{v[:40]}'")
+    if len(v) > max_len:
+        _fail("out_of_range", f"'{name}' is longer than {max_len} characters")
+    return v
+
+
+def _vec(d: dict, name: str, n: int, bound: float = math.inf) -> tuple[float, ...]:
+    v = d[name]
+    if not isinstance(v, list) or len(v) != n:
+        _fail("wrong_type", f"'{name}' must be a list of {n} numbers")
+    out = []
+    for i, x in enumerate(v):
+        if not isinstance(x, (int, float)) or isinstance(x, bool):
+            _fail("wrong_type", f"'{name}[{i}]' must be a number, got {type(x).__name__}")
+        x = float(x)
+        if not math.isfinite(x):
+            _fail("not_finite", f"'{name}[{i}]' is {x}")
+        if abs(x) > bound:
+            _fail("out_of_range", f"'{name}[{i}]' = {x} is beyond +-{bound}")
+        out.append(x)
+    return tuple(out)
+
+
+def _quat(d: dict, name: str) -> tuple[float, float, float, float]:
+    q = _vec(d, name, 4, 1.0 + QUAT_NORM_TOL)
+    norm = math.sqrt(sum(x * x for x in q))
+    if abs(norm - 1.0) > QUAT_NORM_TOL:
+        _fail("bad_quaternion", f"'{name}' has norm {norm:.6f}, expected 1 within {QUAT_NORM_TOL}")
+    return q  # type: ignore[return-value]
+
+
+def _scores(d: dict, name: str, keys: tuple[str, ...]) -> dict[str, float]:
+    v = d[name]
+    if not isinstance(v, dict) or set(v) - set(keys):
+        _fail("wrong_type", f"'{name}' must map some of {', '.join(keys)} to numbers")
+    return {k: _float(v, k, 0.0, 1.0) for k in v}
+
+
+# -- messages --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HandState:
+    """One hand seen in one depth frame (world frame unless `frame_id` says otherwise)."""
+
+    TYPE: ClassVar[str] = "HandState"
+    stamp_ns: int
+    seq: int
+    side: str
+    detected: bool
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m]
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # x, y, z, w
+    posture: str = "unknown"
+    posture_confidence: float = 0.0
+    tracking_confidence: float = 0.0
+    frame_id: str = "world"
+
+    @classmethod
+    def _check(cls, d: dict) -> dict:
+        return dict(
+            stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"), side=_str(d, "side", SIDES),
+            detected=_bool(d, "detected"), centre=_vec(d, "centre", 3, MAX_ABS_POSITION_M),
+            orientation=_quat(d, "orientation"), posture=_str(d, "posture", POSTURES),
+            posture_confidence=_float(d, "posture_confidence", 0.0, 1.0),
+            tracking_confidence=_float(d, "tracking_confidence", 0.0, 1.0),
+            frame_id=_str(d, "frame_id"),
+        )
+
+
+@dataclass(frozen=True)
+class GestureState:
+    """The dynamic gesture state of one arm; `ray_*` only when pointing."""
+
+    TYPE: ClassVar[str] = "GestureState"
+    stamp_ns: int
+    seq: int
+    side: str
+    state: str
+    scores: dict[str, float] = field(default_factory=dict)
+    ray_origin: tuple[float, float, float] | None = None  # [m] world
+    ray_direction: tuple[float, float, float] | None = None  # unit vector, world
+
+    @classmethod
+    def _check(cls, d: dict) -> dict:
+        out = dict(
+            stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"), side=_str(d, "side", SIDES),
+            state=_str(d, "state", GESTURE_STATES),
+            scores=_scores(d, "scores", GESTURE_STATES),
+            ray_origin=None, ray_direction=None,
+        )
+        if d.get("ray_origin") is not None or d.get("ray_direction") is not None:
+            out["ray_origin"] = _vec(d, "ray_origin", 3, MAX_ABS_POSITION_M)
+            direction = _vec(d, "ray_direction", 3, 1.0 + QUAT_NORM_TOL)
+            norm = math.sqrt(sum(x * x for x in direction))
+            if abs(norm - 1.0) > QUAT_NORM_TOL:
+                _fail("out_of_range", f"'ray_direction' has norm {norm:.6f}, expected 1")
+            out["ray_direction"] = direction
+        return out
+
+
+@dataclass(frozen=True)
+class AssemblyStep:
+    """The recognised assembly gesture and where the operator is in the task."""
+
+    TYPE: ClassVar[str] = "AssemblyStep"
+    stamp_ns: int
+    seq: int
+    gesture: str
+    step_index: int
+    confidence: float
+    progress: float = 0.0  # [0, 1] how far the current gesture has gone
+
+    @classmethod
+    def _check(cls, d: dict) -> dict:
+        return dict(
+            stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"),
+            gesture=_str(d, "gesture", ASSEMBLY_GESTURES), step_index=_int(d, "step_index"),
+            confidence=_float(d, "confidence", 0.0, 1.0), progress=_float(d, "progress", 0.0, 1.0),
+        )
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """What the controller commands and why."""
+
+    TYPE: ClassVar[str] = "RobotState"
+    stamp_ns: int
+    seq: int
+    q: tuple[float, ...]  # [rad] 7 joints
+    dq: tuple[float, ...]  # [rad/s]
+    tcp_position: tuple[float, float, float]  # [m] world
+    tcp_orientation: tuple[float, float, float, float]  # x, y, z, w
+    gripper: float  # [m] per finger
+    mode: str
+    status: str
+    perception_stamp_ns: int = 0  # newest perception stamp used (0: none)
+
+    @classmethod
+    def _check(cls, d: dict) -> dict:
+        return dict(
+            stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"), q=_vec(d, "q", 7, 2 * math.pi),
+            dq=_vec(d, "dq", 7, 20.0), tcp_position=_vec(d, "tcp_position", 3, MAX_ABS_POSITION_M),
+            tcp_orientation=_quat(d, "tcp_orientation"), gripper=_float(d, "gripper", 0.0, 0.2),
+            mode=_str(d, "mode", ROBOT_MODES), status=_str(d, "status"),
+            perception_stamp_ns=_int(d, "perception_stamp_ns"),
+        )
+
+
+@dataclass(frozen=True)
+class RobotCommand:
+    """A mode change from a UI or a script."""
+
+    TYPE: ClassVar[str] = "RobotCommand"
+    stamp_ns: int
+    seq: int
+    command: str
+    source: str = "cli"
+
+    @classmethod
+    def _check(cls, d: dict) -> dict:
+        return dict(
+            stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"),
+            command=_str(d, "command", COMMANDS), source=_str(d, "source"),
+        )
+
+
+MESSAGE_TYPES: dict[str, type] = {
+    cls.TYPE: cls for cls in (HandState, GestureState, AssemblyStep, RobotState, RobotCommand)
+}
+Message = HandState | GestureState | AssemblyStep | RobotState | RobotCommand
+
+
+def to_dict(msg: Message) -> dict[str, Any]:
+    """The message as a JSON-ready dict with the envelope."""
+    body = asdict(msg)
+    for k, v in body.items():
+        if isinstance(v, tuple):
+            body[k] = list(v)
+    return {"v": SCHEMA_VERSION, "type": msg.TYPE, **body}
+
+
+def encode(msg: Message) -> bytes:
+    """Compact UTF-8 JSON bytes; raises InvalidMessage if the message itself is invalid."""
+    d = to_dict(msg)
+    from_dict(json.loads(json.dumps(d)))  # the sender validates what it sends, too
+    return json.dumps(d, separators=(",", ":"), allow_nan=False).encode()
+
+
+def from_dict(d: Any) -> Message:
+    """Validate a decoded JSON object and build its message."""
+    if not isinstance(d, dict):
+        _fail("not_an_object", f"payload is a JSON {type(d).__name__}, expected an object")
+    if d.get("v") != SCHEMA_VERSION:
+        _fail("unknown_version", f"schema version {d.get('v')!r}, this build reads {SCHEMA_VERSION}")
+    tag = d.get("type")
+    cls = MESSAGE_TYPES.get(tag) if isinstance(tag, str) else None
+    if cls is None:
+        _fail("unknown_type", f"type {d.get('type')!r}; known: {', '.join(MESSAGE_TYPES)}")
+    names = {f.name for f in fields(cls)}
+    extra = set(d) - names - {"v", "type"}
+    if extra:
+        _fail("unknown_field", f"{cls.TYPE} has no field(s) {', '.join(sorted(extra))}")
+    try:
+        return cls(**cls._check(d))
+    except KeyError as exc:
+        _fail("missing_field", f"{cls.TYPE} needs field {exc.args[0]!r}")
+        raise  # unreachable; keeps type checkers calm
+
+
+def decode(payload: bytes, expected: type | None = None) -> Message:
+    """Parse and validate one payload; raises InvalidMessage with a drop reason."""
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        _fail("oversized", f"{len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
+    try:
+        d = json.loads(payload)
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        _fail("not_json", str(exc)[:80])
+    msg = from_dict(d)
+    if expected is not None and not isinstance(msg, expected):
+        _fail("unexpected_type", f"got {msg.TYPE}, this key carries {expected.__name__}")
+    return msg
