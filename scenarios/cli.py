@@ -27,9 +27,14 @@ def _bench(args: argparse.Namespace) -> int:
         from scenarios.bench_robot import main
 
         main(Path(args.json), n=args.n, seed=args.seed)
-        print(f"wrote {args.json} and {Path(args.json).with_suffix('.md')}")
-        return 0
-    raise GesturearmError(f"unknown benchmark '{args.what}'; available: robot")
+    elif args.what == "bridge":
+        from scenarios.bench_bridge import main as bridge_main
+
+        bridge_main(Path(args.json), quick=args.quick)
+    else:
+        raise GesturearmError(f"unknown benchmark '{args.what}'; available: robot, bridge")
+    print(f"wrote {args.json} and {Path(args.json).with_suffix('.md')}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,12 +62,15 @@ def build_parser() -> argparse.ArgumentParser:
         "bench", help="benchmarks that write JSON and a markdown table",
         description="robot: IK on 1000 tracking targets (1 cm / 5 deg away) and 1000 far "
         "targets from random starts, against pybullet.calculateInverseKinematics on the same "
-        "targets; Ruckig update and control tick time (median and p99).",
+        "targets; Ruckig update and control tick time (median and p99). "
+        "bridge: one-way HandState latency between two processes on loopback at 30 Hz and "
+        "1 kHz, throughput, encode+decode time, liveliness loss after SIGKILL.",
     )
-    bench.add_argument("what", choices=["robot"], help="which benchmark")
+    bench.add_argument("what", choices=["robot", "bridge"], help="which benchmark")
     bench.add_argument("--json", required=True, help="output JSON file (a .md table is written beside)")
     bench.add_argument("--n", type=int, default=1000, help="targets per IK case (default: 1000)")
     bench.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    bench.add_argument("--quick", action="store_true", help="bridge: fewer messages (smoke run)")
     bench.set_defaults(func=_bench)
     return parser
 

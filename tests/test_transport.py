@@ -98,3 +98,14 @@ def test_bad_transport_settings_raise_clear_errors(tmp_path):
         TransportConfig(zenoh_config=tmp_path / "missing.json5").to_zenoh()
     with pytest.raises(Exception, match="cell name"):
         Keys("a/b")
+
+
+def test_bench_bridge_quick_run_writes_every_key(tmp_path):
+    from scenarios.bench_bridge import main
+
+    res = main(tmp_path / "bridge.json", quick=True)
+    assert (tmp_path / "bridge.json").exists() and (tmp_path / "bridge.md").exists()
+    assert set(res["latency_us"]) == {"hand_state_30hz", "hand_state_1khz"}
+    assert res["received"]["30hz"][0] == res["received"]["30hz"][1]  # nothing lost at 30 Hz
+    assert res["liveliness_detect_ms"]["trials"] >= 1
+    assert res["throughput_msgs_per_s"] > 0

@@ -1,0 +1,183 @@
+"""`gesturearm bench bridge`: one-way latency, throughput, encode/decode, liveliness.
+
+A publisher runs in a child process (loopback, explicit endpoint, peer mode);
+the receiver is this process. Latency is receive time minus the send stamp in
+the message (one machine, one clock), so it includes encode, Zenoh, decode
+and validation. Every loop is bounded in count and time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bridge.inbox import Inbox
+from bridge.messages import HandState, decode, encode
+from bridge.transport import Node, TransportConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = """
+import sys, time
+from bridge.messages import HandState
+from bridge.transport import Node, TransportConfig
+port, rate, n = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+with Node("bench_pub", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell="bench")) as node:
+    print("ready", flush=True)
+    sys.stdin.readline()
+    key = node.keys.hand("right")
+    period = 1.0 / rate if rate > 0 else 0.0
+    t_next = time.perf_counter()
+    for i in range(1, n + 1):
+        node.publish(key, HandState(time.time_ns(), i, "right", True, (0.5, 0.0, 1.0),
+                                    (0.0, 0.0, 0.0, 1.0), "palm", 0.9, 0.9))
+        if period:
+            t_next += period
+            while time.perf_counter() < t_next:
+                pass
+    print("done", flush=True)
+    time.sleep(60)
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _spawn(rate: float, n: int) -> tuple[subprocess.Popen, int]:
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(port), str(rate), str(n)], cwd=ROOT,
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    if proc.stdout.readline().strip() != "ready":
+        proc.kill()
+        raise RuntimeError("benchmark publisher did not start")
+    return proc, port
+
+
+def _stream(rate: float, n: int, timeout_s: float) -> dict:
+    """Receive n HandStates published at `rate` Hz (0: as fast as possible)."""
+    proc, port = _spawn(rate, n)
+    lat_us: list[float] = []
+    times: list[int] = []
+    done = threading.Event()
+    alive = threading.Event()
+    inbox = Inbox(HandState)
+
+    def on_msg(_key, msg):
+        now = time.time_ns()
+        lat_us.append((now - msg.stamp_ns) / 1e3)
+        times.append(now)
+        if msg.seq == n:
+            done.set()
+
+    try:
+        with Node("bench_sub", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="bench")) as node:
+            node.watch_alive("bench_pub", lambda up: alive.set() if up else None)
+            node.subscribe(node.keys.hand("right"), inbox, on_msg)
+            alive.wait(10.0)
+            time.sleep(0.2)  # let the route settle before the first sample
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
+            done.wait(timeout_s)
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    lat = np.array(lat_us[len(lat_us) // 20:]) if lat_us else np.array([np.nan])  # drop warm-up
+    span_s = (times[-1] - times[0]) / 1e9 if len(times) > 1 else float("nan")
+    return {
+        "received": len(lat_us), "sent": n,
+        "latency_us": {"p50": round(float(np.percentile(lat, 50)), 1),
+                       "p99": round(float(np.percentile(lat, 99)), 1)},
+        "msgs_per_s": round(len(times) / span_s, 0) if span_s == span_s and span_s > 0 else None,
+    }
+
+
+def _encode_decode(n: int) -> dict:
+    msg = HandState(time.time_ns(), 1, "right", True, (0.5, 0.0, 1.0), (0.0, 0.0, 0.0, 1.0),
+                    "palm", 0.9, 0.9)
+    t = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        decode(encode(msg))
+        t[i] = time.perf_counter() - t0
+    t *= 1e6
+    return {"p50": round(float(np.percentile(t, 50)), 1), "p99": round(float(np.percentile(t, 99)), 1)}
+
+
+def _liveliness(trials: int) -> dict:
+    """Time from SIGKILL of a peer to its liveliness token going away here."""
+    out = []
+    for _ in range(trials):
+        proc, port = _spawn(1.0, 1)
+        up, gone = threading.Event(), threading.Event()
+        with Node("bench_watch", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="bench")) as node:
+            node.watch_alive("bench_pub", lambda alive: (up if alive else gone).set())
+            if not up.wait(10.0):
+                proc.kill()
+                continue
+            t0 = time.perf_counter()
+            proc.send_signal(signal.SIGKILL)
+            if gone.wait(10.0):
+                out.append((time.perf_counter() - t0) * 1e3)
+        proc.wait(timeout=10)
+    arr = np.array(out) if out else np.array([np.nan])
+    return {"p50": round(float(np.median(arr)), 2), "max": round(float(arr.max()), 2),
+            "trials": len(out)}
+
+
+def run(quick: bool = False) -> dict:
+    """All bridge benchmarks."""
+    n30, n1k, nmax = (60, 1000, 20000) if quick else (300, 5000, 100000)
+    r30 = _stream(30.0, n30, 30.0)
+    r1k = _stream(1000.0, n1k, 30.0)
+    rmax = _stream(0.0, nmax, 60.0)
+    return {
+        "transport": "peer to peer, tcp/127.0.0.1, express publishers, separate processes",
+        "latency_us": {"hand_state_30hz": r30["latency_us"], "hand_state_1khz": r1k["latency_us"]},
+        "received": {"30hz": [r30["received"], n30], "1khz": [r1k["received"], n1k],
+                     "max_rate": [rmax["received"], nmax]},
+        "throughput_msgs_per_s": rmax["msgs_per_s"],
+        "latency_us_at_max_rate": rmax["latency_us"],
+        "encode_decode_us": _encode_decode(2000 if quick else 20000),
+        "liveliness_detect_ms": _liveliness(2 if quick else 5),
+        "router": "not measured yet (the router command is not built)",
+    }
+
+
+def markdown(res: dict) -> str:
+    """A short table of the results."""
+    lat = res["latency_us"]
+    return "\n".join([
+        "| bridge (HandState, two processes, loopback) | p50 | p99 / max |",
+        "| --- | --- | --- |",
+        f"| one-way latency at 30 Hz [us] | {lat['hand_state_30hz']['p50']} | {lat['hand_state_30hz']['p99']} |",
+        f"| one-way latency at 1 kHz [us] | {lat['hand_state_1khz']['p50']} | {lat['hand_state_1khz']['p99']} |",
+        f"| encode + decode + validate [us] | {res['encode_decode_us']['p50']} | {res['encode_decode_us']['p99']} |",
+        f"| liveliness loss after SIGKILL [ms] | {res['liveliness_detect_ms']['p50']} | {res['liveliness_detect_ms']['max']} |",
+        f"| throughput [msg/s] | {res['throughput_msgs_per_s']} | |",
+    ]) + "\n"
+
+
+def main(json_path: Path, quick: bool = False) -> dict:
+    """Run, write JSON and a markdown table beside it, print the table."""
+    res = run(quick)
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(res, indent=2))
+    md = markdown(res)
+    json_path.with_suffix(".md").write_text(md)
+    print(md)
+    return res
