@@ -100,17 +100,38 @@ class Node:
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._undeclare: list = []
 
-    def publish(self, key: str, msg: Message) -> None:
-        """Encode (and so validate) `msg` and put it on `key`."""
+    def _publisher(self, key: str) -> zenoh.Publisher:
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self.session.declare_publisher(key, express=True)
+            pub = self.session.declare_publisher(
+                key, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+            )
             self._publishers[key] = pub
-        pub.put(encode(msg))
+        return pub
+
+    def publish(self, key: str, msg: Message) -> None:
+        """Encode (and so validate) `msg` and put it on `key`."""
+        self._publisher(key).put(encode(msg))
 
     def put_raw(self, key: str, payload: bytes) -> None:
         """Put raw bytes (replay, tests of the receiving side)."""
-        self.session.put(key, payload)
+        self._publisher(key).put(payload)
+
+    def wait_for_subscriber(self, key: str, timeout_s: float = 10.0) -> bool:
+        """Block until a subscriber matching `key` is known here (or the timeout passes).
+
+        A peer's liveliness token can arrive before its subscriber declaration;
+        samples put in between are not delivered to it.
+        """
+        import time
+
+        pub = self._publisher(key)
+        deadline = time.monotonic() + timeout_s
+        while not pub.matching_status.matching:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.002)
+        return True
 
     def subscribe(self, key: str, inbox: Inbox,
                   on_message: Callable[[str, Message], None] | None = None) -> None:

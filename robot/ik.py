@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dpotrf, dposv
+from scipy.linalg.lapack import dposv, dpotrf
 
 from robot.errors import InvalidTarget
 from robot.model import ArmModel
@@ -171,7 +171,8 @@ def _bounded_step(
     pull: np.ndarray | None, gain: float = 1.0,
 ) -> tuple[np.ndarray, bool]:
     """The DLS step toward `gain` x the error, with every joint that would cross a bound
-    frozen at it and the rest solved again; also says whether a bound was hit."""
+    frozen at it and the rest solved again; also says whether a bound was hit.
+    """
     err0 = task.err if gain == 1.0 else gain * task.err
     dq = _dls(task.jac, err0, lam2, pull)
     over = (dq < lo) | (dq > hi)

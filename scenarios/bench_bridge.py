@@ -8,7 +8,7 @@ and validation. Every loop is bounded in count and time.
 
 from __future__ import annotations
 
-import json
+import math
 import os
 import signal
 import socket
@@ -23,6 +23,7 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.messages import HandState, decode, encode
 from bridge.transport import Node, TransportConfig
+from scenarios.report import write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,6 +36,7 @@ with Node("bench_pub", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell="b
     print("ready", flush=True)
     sys.stdin.readline()
     key = node.keys.hand("right")
+    node.wait_for_subscriber(key, 20.0)
     period = 1.0 / rate if rate > 0 else 0.0
     t_next = time.perf_counter()
     for i in range(1, n + 1):
@@ -102,7 +104,7 @@ def _stream(rate: float, n: int, timeout_s: float) -> dict:
         "received": len(lat_us), "sent": n,
         "latency_us": {"p50": round(float(np.percentile(lat, 50)), 1),
                        "p99": round(float(np.percentile(lat, 99)), 1)},
-        "msgs_per_s": round(len(times) / span_s, 0) if span_s == span_s and span_s > 0 else None,
+        "msgs_per_s": round(len(times) / span_s, 0) if math.isfinite(span_s) and span_s > 0 else None,
     }
 
 
@@ -175,9 +177,5 @@ def markdown(res: dict) -> str:
 def main(json_path: Path, quick: bool = False) -> dict:
     """Run, write JSON and a markdown table beside it, print the table."""
     res = run(quick)
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(res, indent=2))
-    md = markdown(res)
-    json_path.with_suffix(".md").write_text(md)
-    print(md)
+    write_results(json_path, res, markdown(res))
     return res

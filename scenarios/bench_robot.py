@@ -8,7 +8,6 @@ the joint limits. Times are per call, median and p99, one run side by side.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from robot.controller import Controller
 from robot.ik import IkConfig, solve_ik, solve_ik_far
 from robot.model import ArmModel
 from robot.trajectory import JointTrajectory, TrajectoryLimits
+from scenarios.report import write_results
 
 OK_POS_M = 1e-4
 OK_ROT_RAD = np.radians(0.1)
@@ -211,9 +211,5 @@ def markdown(res: dict) -> str:
 def main(json_path: Path, n: int, seed: int) -> dict:
     """Run, write JSON and a markdown table next to it, print the table."""
     res = run(n=n, seed=seed)
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(res, indent=2))
-    md = markdown(res)
-    json_path.with_suffix(".md").write_text(md)
-    print(md)
+    write_results(json_path, res, markdown(res))
     return res

@@ -28,6 +28,7 @@ with Node("perception", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell=c
     print("ready", flush=True)
     sys.stdin.readline()  # wait until the subscriber is connected
     key = node.keys.hand("right")
+    assert node.wait_for_subscriber(key, 20.0), "no subscriber"
     node.put_raw(key, b"not json at all")  # one bad sample: must be dropped, not crash
     for i in range(1, n + 1):
         node.publish(key, HandState(time.time_ns(), i, "right", True, (0.5, 0.0, 1.0)))
@@ -73,15 +74,17 @@ def test_two_processes_exchange_validated_hand_states_and_liveliness_after_sigki
     inbox = Inbox(HandState)
     alive_events: list[tuple[bool, float]] = []
     got = threading.Event()
+    seqs: list[int] = []
     with Node("controller", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="t1")) as node:
         node.watch_alive("perception", lambda up: alive_events.append((up, time.monotonic())))
         node.subscribe(node.keys.hand("right"), inbox,
-                       lambda k, m: got.set() if m.seq == 200 else None)
+                       lambda k, m: (seqs.append(m.seq), got.set() if m.seq == 200 else None))
         assert _wait(lambda: any(up for up, _ in alive_events), 10.0), "perception never seen alive"
         proc.stdin.write("go\n")
         proc.stdin.flush()
         assert got.wait(15.0), f"only {inbox.accepted} of 200 HandStates arrived"
-        assert inbox.accepted == 200
+        missing = sorted(set(range(1, 201)) - set(seqs))
+        assert inbox.accepted == 200, f"missing seq {missing}, dropped {dict(inbox.dropped)}"
         assert inbox.dropped["not_json"] == 1
         assert inbox.latest(node.keys.hand("right")).seq == 200
         t_kill = time.monotonic()
