@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,8 +124,6 @@ class Node:
         A peer's liveliness token can arrive before its subscriber declaration;
         samples put in between are not delivered to it.
         """
-        import time
-
         pub = self._publisher(key)
         deadline = time.monotonic() + timeout_s
         while not pub.matching_status.matching:
@@ -150,8 +149,6 @@ class Node:
 
     def subscribe_raw(self, key: str, callback: Callable[[str, bytes, int], None]) -> None:
         """Raw samples (key, payload, receive time) for the recorder and echo."""
-        import time
-
         def cb(sample: zenoh.Sample) -> None:
             callback(str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
 

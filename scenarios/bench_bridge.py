@@ -23,7 +23,7 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.messages import HandState, decode, encode
 from bridge.transport import Node, TransportConfig
-from scenarios.report import write_results
+from scenarios.report import p50_p99, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -102,8 +102,7 @@ def _stream(rate: float, n: int, timeout_s: float) -> dict:
     span_s = (times[-1] - times[0]) / 1e9 if len(times) > 1 else float("nan")
     return {
         "received": len(lat_us), "sent": n,
-        "latency_us": {"p50": round(float(np.percentile(lat, 50)), 1),
-                       "p99": round(float(np.percentile(lat, 99)), 1)},
+        "latency_us": p50_p99(lat),
         "msgs_per_s": round(len(times) / span_s, 0) if math.isfinite(span_s) and span_s > 0 else None,
     }
 
@@ -116,8 +115,7 @@ def _encode_decode(n: int) -> dict:
         t0 = time.perf_counter()
         decode(encode(msg))
         t[i] = time.perf_counter() - t0
-    t *= 1e6
-    return {"p50": round(float(np.percentile(t, 50)), 1), "p99": round(float(np.percentile(t, 99)), 1)}
+    return p50_p99(t * 1e6)
 
 
 def _liveliness(trials: int) -> dict:

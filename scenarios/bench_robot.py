@@ -20,7 +20,7 @@ from robot.controller import Controller
 from robot.ik import IkConfig, solve_ik, solve_ik_far
 from robot.model import ArmModel
 from robot.trajectory import JointTrajectory, TrajectoryLimits
-from scenarios.report import write_results
+from scenarios.report import p50_p99, write_results
 
 OK_POS_M = 1e-4
 OK_ROT_RAD = np.radians(0.1)
@@ -58,8 +58,7 @@ def _summary(times_s, errs, ok) -> dict:
     re = np.degrees([e[1] for e in errs])
     return {
         "success_rate": round(float(np.mean(ok)), 4),
-        "time_us": {"p50": round(float(np.percentile(t, 50)), 1),
-                    "p99": round(float(np.percentile(t, 99)), 1)},
+        "time_us": p50_p99(t),
         "pos_err_mm": {"p50": float(f"{np.percentile(pe, 50):.3g}"), "max": float(f"{pe.max():.3g}")},
         "rot_err_deg": {"p50": float(f"{np.percentile(re, 50):.3g}"), "max": float(f"{re.max():.3g}")},
     }
@@ -121,11 +120,6 @@ def bench_pybullet(arm, cases, max_iters: int, threshold: float, desc: str) -> d
         p.disconnect(physicsClientId=cid)
 
 
-def _percentiles_us(times_s) -> dict:
-    t = np.array(times_s) * 1e6
-    return {"p50": round(float(np.percentile(t, 50)), 1), "p99": round(float(np.percentile(t, 99)), 1)}
-
-
 def bench_ruckig(arm, n: int, seed: int) -> dict:
     """One online update (8 DoF, safety filter on) with a target that changes every tick."""
     rng = np.random.default_rng(seed)
@@ -140,7 +134,7 @@ def bench_ruckig(arm, n: int, seed: int) -> dict:
         t0 = time.perf_counter()
         traj.update(goal)
         times.append(time.perf_counter() - t0)
-    return _percentiles_us(times)
+    return p50_p99(np.array(times) * 1e6)
 
 
 def bench_tick(arm, n: int) -> dict:
@@ -158,7 +152,7 @@ def bench_tick(arm, n: int) -> dict:
         ctl.set_target(pos, quat, stamp)
         ctl.step(stamp)
         times.append(time.perf_counter() - t0)
-    return _percentiles_us(times)
+    return p50_p99(np.array(times) * 1e6)
 
 
 def run(n: int = 1000, seed: int = 0, ticks: int = 20000) -> dict:
