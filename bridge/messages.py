@@ -10,10 +10,12 @@ seconds, stamps in integer nanoseconds; quaternions (x, y, z, w).
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+import re
+from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
+
+import orjson
 
 from bridge.errors import GesturearmError
 
@@ -82,12 +84,21 @@ def _str(d: dict, name: str, choices: tuple[str, ...] | None = None, max_len: in
     return v
 
 
+_NON_FINITE = re.compile(rb"(?<![A-Za-z\"])(-?Infinity|NaN)(?![A-Za-z\"])|\d[eE]\+?\d{3,}")
+_NUMBER_TYPES = frozenset((int, float))
+
+
 def _vec(d: dict, name: str, n: int, bound: float = math.inf) -> tuple[float, ...]:
     v = d[name]
-    if not isinstance(v, list) or len(v) != n:
+    if not isinstance(v, (list, tuple)) or len(v) != n:
         _fail("wrong_type", f"'{name}' must be a list of {n} numbers")
+    # fast path (C-level loops): all plain numbers, finite, within the bound
+    if set(map(type, v)) <= _NUMBER_TYPES:
+        out = tuple(map(float, v))
+        if all(map(math.isfinite, out)) and max(map(abs, out)) <= bound:
+            return out
     out = []
-    for i, x in enumerate(v):
+    for i, x in enumerate(v):  # slow path (e.g. numpy scalars): name the first bad element
         if not isinstance(x, (int, float)) or isinstance(x, bool):
             _fail("wrong_type", f"'{name}[{i}]' must be a number, got {type(x).__name__}")
         x = float(x)
@@ -246,20 +257,39 @@ MESSAGE_TYPES: dict[str, type] = {
 Message = HandState | GestureState | AssemblyStep | RobotState | RobotCommand
 
 
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {
+    cls: tuple(f.name for f in fields(cls)) for cls in MESSAGE_TYPES.values()
+}
+_ALLOWED_KEYS: dict[type, frozenset[str]] = {
+    cls: frozenset(names) | {"v", "type"} for cls, names in _FIELD_NAMES.items()
+}
+
+
 def to_dict(msg: Message) -> dict[str, Any]:
-    """The message as a JSON-ready dict with the envelope."""
-    body = asdict(msg)
-    for k, v in body.items():
-        if isinstance(v, tuple):
-            body[k] = list(v)
-    return {"v": SCHEMA_VERSION, "type": msg.TYPE, **body}
+    """The message as a JSON-ready dict with the envelope (tuples become lists)."""
+    d: dict[str, Any] = {"v": SCHEMA_VERSION, "type": msg.TYPE}
+    for name in _FIELD_NAMES[type(msg)]:
+        v = getattr(msg, name)
+        d[name] = list(v) if isinstance(v, tuple) else (dict(v) if isinstance(v, dict) else v)
+    return d
 
 
 def encode(msg: Message) -> bytes:
-    """Compact UTF-8 JSON bytes; raises InvalidMessage if the message itself is invalid."""
-    d = to_dict(msg)
-    from_dict(json.loads(json.dumps(d)))  # the sender validates what it sends, too
-    return json.dumps(d, separators=(",", ":"), allow_nan=False).encode()
+    """Compact UTF-8 JSON bytes; raises InvalidMessage if the message itself is invalid.
+
+    The sender runs the same field checks as the receiver (on the dict, without a
+    JSON round trip), so a node never puts a message its peers would drop.
+    """
+    try:
+        body = type(msg)._check(to_dict(msg))  # checked and normalised (plain floats)
+    except KeyError as exc:  # pragma: no cover - dataclass fields are always present
+        _fail("missing_field", f"{msg.TYPE} needs field {exc.args[0]!r}")
+    try:
+        # compact; the checks above already refused NaN/inf
+        return orjson.dumps({"v": SCHEMA_VERSION, "type": msg.TYPE, **body})
+    except (TypeError, orjson.JSONEncodeError) as exc:
+        _fail("wrong_type", f"{msg.TYPE} is not JSON-serialisable: {exc}")
+        raise  # unreachable
 
 
 def from_dict(d: Any) -> Message:
@@ -272,8 +302,7 @@ def from_dict(d: Any) -> Message:
     cls = MESSAGE_TYPES.get(tag) if isinstance(tag, str) else None
     if cls is None:
         _fail("unknown_type", f"type {d.get('type')!r}; known: {', '.join(MESSAGE_TYPES)}")
-    names = {f.name for f in fields(cls)}
-    extra = set(d) - names - {"v", "type"}
+    extra = d.keys() - _ALLOWED_KEYS[cls]
     if extra:
         _fail("unknown_field", f"{cls.TYPE} has no field(s) {', '.join(sorted(extra))}")
     try:
@@ -288,8 +317,10 @@ def decode(payload: bytes, expected: type | None = None) -> Message:
     if len(payload) > MAX_PAYLOAD_BYTES:
         _fail("oversized", f"{len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
     try:
-        d = json.loads(payload)
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        d = orjson.loads(payload)
+    except (orjson.JSONDecodeError, RecursionError) as exc:
+        if _NON_FINITE.search(payload):  # Python's json.dumps writes these by default
+            _fail("not_finite", "payload holds NaN or Infinity (not valid JSON)")
         _fail("not_json", str(exc)[:80])
     msg = from_dict(d)
     if expected is not None and not isinstance(msg, expected):
