@@ -133,3 +133,29 @@ def test_fuzz_random_bytes_and_json_never_raise_out_of_the_inbox():
 def test_sender_refuses_to_encode_an_invalid_message():
     with pytest.raises(InvalidMessage, match="not_finite"):
         encode(HandState(1, 1, "left", True, (float("nan"), 0.0, 0.0)))
+
+
+def test_every_encoded_message_fits_its_published_json_schema():
+    """The schema written into MCAP files, checked by an independent validator."""
+    jsonschema = pytest.importorskip("jsonschema")
+    from bridge.jsonschema import schema_for
+    from bridge.messages import MESSAGE_TYPES
+
+    examples = [
+        HandState(1, 2, "left", True, (0.1, 0.2, 1.3), (0.0, 0.0, 0.0, 1.0), "fist", 0.7, 0.8),
+        GestureState(3, 4, "right", "pointing", {"pointing": 0.9}, (0.1, 0.2, 1.4), (1.0, 0.0, 0.0)),
+        GestureState(3, 5, "right", "idle"),
+        AssemblyStep(5, 6, "G3", 2, 0.9, 0.4),
+        RobotState(7, 8, (0.0,) * 7, (0.0,) * 7, (0.6, 0.0, 0.3), (1.0, 0.0, 0.0, 0.0), 0.03,
+                   "servo", "ok", 5),
+        RobotCommand(9, 10, "hold"),
+    ]
+    assert {type(m) for m in examples} == set(MESSAGE_TYPES.values())
+    for msg in examples:
+        schema = schema_for(type(msg))
+        jsonschema.Draft202012Validator.check_schema(schema)
+        jsonschema.validate(json.loads(encode(msg)), schema)
+    bad = json.loads(encode(examples[0]))
+    bad["posture"] = "claw"
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, schema_for(HandState))
