@@ -1,0 +1,139 @@
+"""The hand-guiding clutch: open palm engages, fist holds, lost or stale input stops.
+
+Pure logic between validated HandStates and the controller (no I/O), so the
+rules are tested alone:
+
+- An open palm seen on `engage_frames` consecutive messages engages: the TCP
+  then follows the hand's displacement since the engage instant, times
+  `scale` (a clutch, like lifting a mouse); orientation stays as at engage
+  unless `follow_orientation`.
+- A fist (posture confidence >= `min_posture_confidence`) disengages: hold.
+- Hand not detected or tracking confidence below `min_tracking_confidence`:
+  disengage ("hand_lost").
+- No HandState for longer than `stale_timeout_s` (receive time), or the
+  perception node's liveliness token gone: disengage ("stale_input" /
+  "perception_lost").
+After any disengage the counter of palms starts again from zero, so the arm
+resumes only on a fresh open palm, never on an old target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from bridge.messages import HandState
+
+
+@dataclass
+class TeleopConfig:
+    """Settings of the clutch."""
+
+    side: str = "right"  # which hand steers
+    scale: float = 1.0  # TCP displacement per hand displacement
+    engage_frames: int = 3  # consecutive open palms needed to engage
+    min_tracking_confidence: float = 0.5
+    min_posture_confidence: float = 0.6
+    stale_timeout_s: float = 0.15
+    follow_orientation: bool = False
+    max_hand_step_m: float = 0.25  # a jump larger than this between frames disengages
+
+
+class Decision(NamedTuple):
+    """What the controller should do after an input."""
+
+    action: str  # "none", "target", "hold"
+    target: pin.SE3 | None = None
+    reason: str = ""
+
+
+NONE = Decision("none")
+
+
+class TeleopPolicy:
+    """The clutch state machine; see the module docstring."""
+
+    def __init__(self, config: TeleopConfig | None = None):
+        self.config = config or TeleopConfig()
+        self.engaged = False
+        self.reason = "waiting_for_palm"  # why not engaged (or "engaged")
+        self.last_rx_ns: int | None = None
+        self.last_stamp_ns = 0
+        self._palms = 0
+        self._hand0: np.ndarray | None = None
+        self._rot_hand0: np.ndarray | None = None
+        self._tcp0: pin.SE3 | None = None
+        self._last_centre: np.ndarray | None = None
+        self.engage_count = 0
+
+    def _disengage(self, reason: str) -> Decision:
+        was = self.engaged
+        self.engaged, self.reason, self._palms = False, reason, 0
+        self._last_centre = None
+        return Decision("hold", None, reason) if was else Decision("none", None, reason)
+
+    def on_hand(self, msg: HandState, rx_ns: int, tcp_now: pin.SE3) -> Decision:
+        """A validated HandState received at `rx_ns`; `tcp_now` is the commanded TCP pose."""
+        cfg = self.config
+        if msg.side != cfg.side:
+            return NONE
+        self.last_rx_ns, self.last_stamp_ns = rx_ns, msg.stamp_ns
+        if not msg.detected or msg.tracking_confidence < cfg.min_tracking_confidence:
+            return self._disengage("hand_lost")
+        centre = np.asarray(msg.centre, dtype=float)
+        confident = msg.posture_confidence >= cfg.min_posture_confidence
+        if confident and msg.posture == "fist":
+            return self._disengage("fist")
+        if self.engaged:
+            if np.linalg.norm(centre - self._last_centre) > cfg.max_hand_step_m:
+                return self._disengage("hand_jump")
+            self._last_centre = centre
+            return Decision("target", self._target(centre, msg.orientation))
+        if confident and msg.posture == "palm":
+            self._palms += 1
+            if self._palms >= cfg.engage_frames:
+                self.engaged, self.reason = True, "engaged"
+                self.engage_count += 1
+                self._hand0, self._tcp0, self._last_centre = centre, tcp_now, centre
+                self._rot_hand0 = _rot(msg.orientation)
+                return Decision("target", self._target(centre, msg.orientation))
+        else:
+            self._palms = 0
+        return NONE
+
+    def _target(self, centre: np.ndarray, quat_xyzw) -> pin.SE3:
+        cfg = self.config
+        p = self._tcp0.translation + cfg.scale * (centre - self._hand0)
+        rot = self._tcp0.rotation
+        if cfg.follow_orientation:
+            rot = _rot(quat_xyzw) @ self._rot_hand0.T @ rot  # the hand's rotation since engage
+        return pin.SE3(rot, p)
+
+    def check(self, now_ns: int) -> Decision:
+        """Periodic check (every control tick): stale input disengages."""
+        if not self.engaged or self.last_rx_ns is None:
+            return NONE
+        if now_ns - self.last_rx_ns > round(self.config.stale_timeout_s * 1e9):
+            return self._disengage("stale_input")
+        return NONE
+
+    def on_perception_alive(self, alive: bool) -> Decision:
+        """The perception node's liveliness token appeared (True) or went (False)."""
+        if alive:
+            return NONE
+        self.last_rx_ns = None
+        return self._disengage("perception_lost")
+
+    def on_command(self, command: str) -> Decision:
+        """A RobotCommand: 'hold'/'stop' disengage; 'follow' re-arms the palm counter."""
+        if command in ("hold", "stop", "home"):
+            return self._disengage(f"command_{command}")
+        return NONE
+
+
+def _rot(quat_xyzw) -> np.ndarray:
+    x, y, z, w = quat_xyzw
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()

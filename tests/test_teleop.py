@@ -1,0 +1,99 @@
+"""The clutch rules of robot/teleop.py, message by message."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from bridge.messages import HandState
+from robot.teleop import TeleopConfig, TeleopPolicy
+
+MS = 1_000_000
+TCP = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.array([0.6, 0.0, 0.3]))
+
+
+def hand(seq, centre=(0.0, 0.0, 1.0), posture="palm", detected=True, conf=0.9, t_ms=None):
+    t = (seq * 33 if t_ms is None else t_ms) * MS
+    return HandState(t, seq, "right", detected, centre, (0.0, 0.0, 0.0, 1.0), posture, conf, conf)
+
+
+def engage(policy, n=3, centre=(0.0, 0.0, 1.0), start=1):
+    out = None
+    for i in range(start, start + n):
+        out = policy.on_hand(hand(i, centre), i * 33 * MS, TCP)
+    return out
+
+
+def test_engages_only_after_consecutive_palms_and_follows_scaled_displacement():
+    pol = TeleopPolicy(TeleopConfig(scale=0.5, engage_frames=3))
+    assert pol.on_hand(hand(1), 33 * MS, TCP).action == "none"
+    assert pol.on_hand(hand(2, posture="unknown", conf=0.3), 66 * MS, TCP).action == "none"
+    engage(pol, 2, start=3)
+    assert not pol.engaged  # the unknown frame restarted the count
+    d = pol.on_hand(hand(5), 165 * MS, TCP)
+    assert pol.engaged and d.action == "target"
+    np.testing.assert_allclose(d.target.translation, TCP.translation)  # no jump at engage
+    d = pol.on_hand(hand(6, (0.10, -0.04, 1.02)), 198 * MS, TCP)
+    np.testing.assert_allclose(d.target.translation - TCP.translation, [0.05, -0.02, 0.01])
+    np.testing.assert_allclose(d.target.rotation, TCP.rotation)
+
+
+def test_fist_holds_and_only_a_fresh_palm_reengages_from_the_new_hand_position():
+    pol = TeleopPolicy()
+    engage(pol)
+    assert pol.on_hand(hand(4, posture="fist"), 132 * MS, TCP).action == "hold"
+    assert pol.reason == "fist"
+    tcp2 = pin.SE3(TCP.rotation, np.array([0.5, 0.1, 0.4]))
+    engage_d = None
+    for i in range(5, 8):  # hand moved while disengaged: that motion must not carry over
+        engage_d = pol.on_hand(hand(i, (0.3, 0.3, 1.0)), i * 33 * MS, tcp2)
+    np.testing.assert_allclose(engage_d.target.translation, tcp2.translation)
+
+
+@pytest.mark.parametrize("event", ["stale", "perception_lost", "hand_lost", "low_confidence"])
+def test_loss_of_input_holds_and_needs_a_fresh_palm(event):
+    pol = TeleopPolicy(TeleopConfig(stale_timeout_s=0.15))
+    engage(pol)
+    t_last = 99 * MS
+    if event == "stale":
+        assert pol.check(t_last + 140 * MS).action == "none"
+        d = pol.check(t_last + 160 * MS)
+        assert (d.action, d.reason) == ("hold", "stale_input")
+    elif event == "perception_lost":
+        assert pol.on_perception_alive(False).action == "hold"
+    elif event == "hand_lost":
+        assert pol.on_hand(hand(4, detected=False), 132 * MS, TCP).action == "hold"
+    else:
+        assert pol.on_hand(hand(4, conf=0.2), 132 * MS, TCP).action == "hold"
+    assert not pol.engaged
+    # one palm (e.g. the old target arriving late) is not enough
+    assert pol.on_hand(hand(10), 400 * MS, TCP).action == "none"
+    assert not pol.engaged
+    engage(pol, 2, start=11)
+    assert pol.engaged
+
+
+def test_a_jump_of_the_hand_disengages_instead_of_moving_the_arm():
+    pol = TeleopPolicy(TeleopConfig(max_hand_step_m=0.25))
+    engage(pol)
+    d = pol.on_hand(hand(4, (0.5, 0.0, 1.0)), 132 * MS, TCP)
+    assert (d.action, d.reason) == ("hold", "hand_jump")
+
+
+def test_other_side_is_ignored_and_commands_disengage():
+    pol = TeleopPolicy()
+    engage(pol)
+    left = HandState(5, 99, "left", True, (1.0, 1.0, 1.0), (0, 0, 0, 1.0), "fist", 1.0, 1.0)
+    assert pol.on_hand(left, 140 * MS, TCP).action == "none" and pol.engaged
+    assert pol.on_command("stop").action == "hold" and not pol.engaged
+
+
+def test_orientation_following_applies_the_hands_rotation_since_engage():
+    pol = TeleopPolicy(TeleopConfig(follow_orientation=True))
+    engage(pol)
+    c, s = np.cos(np.pi / 8), np.sin(np.pi / 8)  # 45 deg about world z
+    msg = HandState(200 * MS, 10, "right", True, (0, 0, 1.0), (0, 0, s, c), "palm", 0.9, 0.9)
+    d = pol.on_hand(msg, 200 * MS, TCP)
+    rz = pin.utils.rpyToMatrix(0, 0, np.pi / 4)
+    np.testing.assert_allclose(d.target.rotation, rz @ TCP.rotation, atol=1e-12)
