@@ -72,6 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     bench.add_argument("--quick", action="store_true", help="bridge: fewer messages (smoke run)")
     bench.set_defaults(func=_bench)
+
+    from scenarios.cli_bridge import add_bridge_commands
+
+    add_bridge_commands(sub)
     return parser
 
 

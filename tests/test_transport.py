@@ -112,3 +112,25 @@ def test_bench_bridge_quick_run_writes_every_key(tmp_path):
     assert res["received"]["30hz"][0] == res["received"]["30hz"][1]  # nothing lost at 30 Hz
     assert res["liveliness_detect_ms"]["trials"] >= 1
     assert res["throughput_msgs_per_s"] > 0
+
+
+def test_a_json5_zenoh_config_file_is_applied_and_a_bad_one_is_named(tmp_path):
+    port = _free_port()
+    conf = tmp_path / "zenoh.json5"
+    conf.write_text(
+        "// a user's file: listen here, no multicast\n"
+        f'{{ mode: "peer", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},\n'
+        "  scouting: { multicast: { enabled: false } } }\n"
+    )
+    got = threading.Event()
+    inbox = Inbox(HandState)
+    with Node("perception", TransportConfig(zenoh_config=conf, cell="zc")) as pub, \
+            Node("controller", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="zc")) as sub:
+        sub.subscribe(sub.keys.hand("left"), inbox, lambda _k, _m: got.set())
+        assert pub.wait_for_subscriber(pub.keys.hand("left"), 10.0)
+        pub.publish(pub.keys.hand("left"), HandState(1, 1, "left", False))
+        assert got.wait(5.0)
+    bad = tmp_path / "broken.json5"
+    bad.write_text("{ mode: ")
+    with pytest.raises(TransportError, match="broken.json5"):
+        TransportConfig(zenoh_config=bad).to_zenoh()
