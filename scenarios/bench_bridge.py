@@ -31,8 +31,12 @@ CHILD = """
 import sys, time
 from bridge.messages import HandState
 from bridge.transport import Node, TransportConfig
-port, rate, n = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
-with Node("bench_pub", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell="bench")) as node:
+port, rate, n, router = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+express = sys.argv[5] == "1"
+ep = f"tcp/127.0.0.1:{port}"
+cfg = (TransportConfig(mode="client", connect=[ep], cell="bench") if router == "1"
+       else TransportConfig(listen=[ep], cell="bench"))
+with Node("bench_pub", cfg) as node:
     print("ready", flush=True)
     sys.stdin.readline()
     key = node.keys.hand("right")
@@ -41,7 +45,7 @@ with Node("bench_pub", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell="b
     t_next = time.perf_counter()
     for i in range(1, n + 1):
         node.publish(key, HandState(time.time_ns(), i, "right", True, (0.5, 0.0, 1.0),
-                                    (0.0, 0.0, 0.0, 1.0), "palm", 0.9, 0.9))
+                                    (0.0, 0.0, 0.0, 1.0), "palm", 0.9, 0.9), express=express)
         if period:
             t_next += period
             while time.perf_counter() < t_next:
@@ -57,10 +61,13 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _spawn(rate: float, n: int) -> tuple[subprocess.Popen, int]:
-    port = _free_port()
+def _spawn(rate: float, n: int, router_port: int | None = None,
+           express: bool = True) -> tuple[subprocess.Popen, int]:
+    port = router_port or _free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(port), str(rate), str(n)], cwd=ROOT,
+        [sys.executable, "-c", CHILD, str(port), str(rate), str(n), "1" if router_port else "0",
+         "1" if express else "0"],
+        cwd=ROOT,
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
@@ -70,9 +77,30 @@ def _spawn(rate: float, n: int) -> tuple[subprocess.Popen, int]:
     return proc, port
 
 
-def _stream(rate: float, n: int, timeout_s: float) -> dict:
-    """Receive n HandStates published at `rate` Hz (0: as fast as possible)."""
-    proc, port = _spawn(rate, n)
+def _start_router() -> tuple[subprocess.Popen, int]:
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "scenarios.cli", "router", "--listen", f"tcp/127.0.0.1:{port}",
+         "--duration", "600"], cwd=ROOT, stdout=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    if "listening" not in proc.stdout.readline():
+        proc.kill()
+        raise RuntimeError("benchmark router did not start")
+    return proc, port
+
+
+def _stream(rate: float, n: int, timeout_s: float, router_port: int | None = None,
+            express: bool = True) -> dict:
+    """Receive n HandStates published at `rate` Hz (0: as fast as possible).
+
+    With `router_port`, both ends are Zenoh clients of the router there;
+    `express=False` lets Zenoh batch (bulk throughput).
+    """
+    proc, port = _spawn(rate, n, router_port, express)
+    ep = f"tcp/127.0.0.1:{port}"
+    sub_cfg = (TransportConfig(mode="client", connect=[ep], cell="bench") if router_port
+               else TransportConfig(connect=[ep], cell="bench"))
     lat_us: list[float] = []
     times: list[int] = []
     done = threading.Event()
@@ -87,7 +115,7 @@ def _stream(rate: float, n: int, timeout_s: float) -> dict:
             done.set()
 
     try:
-        with Node("bench_sub", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="bench")) as node:
+        with Node("bench_sub", sub_cfg) as node:
             node.watch_alive("bench_pub", lambda up: alive.set() if up else None)
             node.subscribe(node.keys.hand("right"), inbox, on_msg)
             alive.wait(10.0)
@@ -145,22 +173,38 @@ def run(quick: bool = False) -> dict:
     r30 = _stream(30.0, n30, 30.0)
     r1k = _stream(1000.0, n1k, 30.0)
     rmax = _stream(0.0, nmax, 60.0)
+    rbulk = _stream(0.0, nmax, 60.0, express=False)
+    router, rport = _start_router()
+    try:
+        rr30 = _stream(30.0, n30, 30.0, rport)
+        rr1k = _stream(1000.0, n1k, 30.0, rport)
+    finally:
+        router.kill()
+        router.wait(timeout=10)
     return {
         "transport": "peer to peer, tcp/127.0.0.1, express publishers, separate processes",
         "latency_us": {"hand_state_30hz": r30["latency_us"], "hand_state_1khz": r1k["latency_us"]},
         "received": {"30hz": [r30["received"], n30], "1khz": [r1k["received"], n1k],
-                     "max_rate": [rmax["received"], nmax]},
-        "throughput_msgs_per_s": rmax["msgs_per_s"],
+                     "max_rate": [rmax["received"], nmax],
+                     "max_rate_batched": [rbulk["received"], nmax]},
+        "throughput_msgs_per_s": rbulk["msgs_per_s"],
+        "throughput_note": "batched publisher (express=False), as Zenoh's own throughput "
+                           "benchmark; every sample decoded and validated by the receiver",
+        "throughput_express_msgs_per_s": rmax["msgs_per_s"],
         "latency_us_at_max_rate": rmax["latency_us"],
         "encode_decode_us": _encode_decode(2000 if quick else 20000),
         "liveliness_detect_ms": _liveliness(2 if quick else 5),
-        "router": "not measured yet (the router command is not built)",
+        "router_latency_us": {"hand_state_30hz": rr30["latency_us"],
+                              "hand_state_1khz": rr1k["latency_us"],
+                              "received": {"30hz": [rr30["received"], n30],
+                                           "1khz": [rr1k["received"], n1k]},
+                              "transport": "both ends Zenoh clients of `gesturearm router`"},
     }
 
 
 def markdown(res: dict) -> str:
     """A short table of the results."""
-    lat = res["latency_us"]
+    lat, rl = res["latency_us"], res["router_latency_us"]
     return "\n".join([
         "| bridge (HandState, two processes, loopback) | p50 | p99 / max |",
         "| --- | --- | --- |",
@@ -168,7 +212,10 @@ def markdown(res: dict) -> str:
         f"| one-way latency at 1 kHz [us] | {lat['hand_state_1khz']['p50']} | {lat['hand_state_1khz']['p99']} |",
         f"| encode + decode + validate [us] | {res['encode_decode_us']['p50']} | {res['encode_decode_us']['p99']} |",
         f"| liveliness loss after SIGKILL [ms] | {res['liveliness_detect_ms']['p50']} | {res['liveliness_detect_ms']['max']} |",
-        f"| throughput [msg/s] | {res['throughput_msgs_per_s']} | |",
+        f"| via router at 30 Hz [us] | {rl['hand_state_30hz']['p50']} | {rl['hand_state_30hz']['p99']} |",
+        f"| via router at 1 kHz [us] | {rl['hand_state_1khz']['p50']} | {rl['hand_state_1khz']['p99']} |",
+        f"| throughput, batched [msg/s] | {res['throughput_msgs_per_s']} | |",
+        f"| throughput, express (latency path) [msg/s] | {res['throughput_express_msgs_per_s']} | |",
     ]) + "\n"
 
 
