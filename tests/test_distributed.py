@@ -164,3 +164,47 @@ def test_two_hosts_over_veth_hand_states_arrive_and_a_cut_link_stops_the_arm(two
     assert not log[-1]["engaged"] and log[-1]["status"] == "stale_input"
     # the stop came within the stale timeout (+ one frame period) after the cut
     assert stale[0]["t_s"] - cut_at[0] < 0.15 + 0.05 + 0.05, (stale[0]["t_s"], cut_at[0])
+
+
+def test_record_and_replay_commands_round_trip_a_session(tmp_path):
+    port, port2 = _free_port(), _free_port()
+    ep, ep2 = f"tcp/127.0.0.1:{port}", f"tcp/127.0.0.1:{port2}"
+    rec_file = tmp_path / "session.mcap"
+    pub = _popen([sys.executable, "-c", PALMS, "peer", ep, "rc", "1.5"])
+    rec = None
+    try:
+        assert pub.stdout.readline().strip() == "ready"
+        rec = _popen(CLI + ["record", "--out", str(rec_file), "--duration", "4", "--connect", ep,
+                            "--cell", "rc"])
+        out, _ = pub.communicate(timeout=60)
+        sent = int(out.split()[-1])
+        rec_out, rec_err = rec.communicate(timeout=60)
+        assert rec.returncode == 0, rec_err
+        assert json.loads(rec_out.splitlines()[-1])["records"]["HandState"] == sent
+        got: list[int] = []
+        inbox = Inbox(HandState)
+        with Node("controller", TransportConfig(listen=[ep2], cell="rc")) as node:
+            node.subscribe(node.keys.hand("right"), inbox, lambda _k, m: got.append(m.seq))
+            r = subprocess.run(CLI + ["replay", str(rec_file), "--rate", "max", "--connect", ep2,
+                                      "--cell", "rc"], cwd=ROOT, env=ENV, capture_output=True,
+                               text=True, timeout=60)
+            assert r.returncode == 0, r.stderr
+            deadline = time.monotonic() + 5
+            while len(got) < sent and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert got == list(range(1, sent + 1))
+    finally:
+        for p in (pub, rec):
+            if p is not None:
+                p.kill()
+                p.wait(timeout=10)
+
+
+def test_replay_of_a_missing_or_damaged_file_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n" + b"garbage" * 10)
+    for path in (tmp_path / "none.mcap", bad):
+        r = subprocess.run(CLI + ["replay", str(path), "--wait", "0"], cwd=ROOT, env=ENV,
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2
+        assert str(path) in r.stderr and "Traceback" not in r.stderr
