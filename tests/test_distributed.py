@@ -208,3 +208,37 @@ def test_replay_of_a_missing_or_damaged_file_is_a_clear_error(tmp_path):
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 2
         assert str(path) in r.stderr and "Traceback" not in r.stderr
+
+
+def test_controller_stops_when_perception_is_killed_and_waits_for_a_fresh_palm():
+    from robot.node import ControllerNode
+
+    port = _free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    pub = _popen([sys.executable, "-c", PALMS, "peer", ep, "kp", "30"])
+    try:
+        assert pub.stdout.readline().strip() == "ready"
+        with ControllerNode(transport=TransportConfig(connect=[ep], cell="kp")) as node:
+            stop = threading.Event()
+            th = threading.Thread(target=node.run_realtime, args=(6.0, stop))
+            th.start()
+            deadline = time.monotonic() + 10
+            while not node.policy.engaged and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert node.policy.engaged, node.status_log
+            time.sleep(1.0)
+            killed_ns = time.time_ns()
+            pub.kill()
+            time.sleep(1.0)
+            stop.set()
+            th.join(timeout=10)
+    finally:
+        pub.kill()
+        pub.wait(timeout=10)
+    after = [(t, s, e) for t, s, e in node.status_log if t >= killed_ns]
+    assert after and after[0][1] == "stale_input" and not after[0][2], node.status_log
+    print("stopped by", node.policy.reason, (after[0][0] - killed_ns) / 1e6, "ms after SIGKILL")
+    assert node.policy.reason in ("perception_lost", "stale_input")
+    assert not node.policy.engaged
+    assert after[0][0] - killed_ns < 200_000_000  # liveliness (ms) or the 150 ms stale timeout
+    assert node.latency_ns and max(node.latency_ns) < 1_000_000_000
