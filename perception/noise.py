@@ -1,0 +1,59 @@
+"""A ToF noise model: range noise growing with distance squared, flying pixels, dropouts.
+
+- Gaussian depth noise with sigma = `sigma_1m` * (z / 1 m)^2 (about 5 mm at 1 m
+  for a pico flexx-class camera).
+- Flying pixels: on depth edges (a neighbour more than `edge_m` away), a
+  fraction of pixels takes a depth between the two surfaces, as a ToF pixel
+  that integrates both does.
+- Dropouts: a fraction of random pixels, and pixels of low amplitude
+  (grazing angles), read 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TofNoise:
+    """Noise settings; `sigma_1m=0` and zero fractions give a clean frame."""
+
+    sigma_1m: float = 0.005  # [m] depth noise at 1 m
+    flying_fraction: float = 0.5  # of edge pixels
+    edge_m: float = 0.08  # [m] depth jump that makes an edge
+    dropout: float = 0.005  # random missing pixels
+    min_cos_incidence: float = 0.12  # grazing pixels drop out
+
+    @classmethod
+    def clean(cls) -> TofNoise:
+        return cls(0.0, 0.0, 0.08, 0.0, 0.0)
+
+
+def apply_noise(depth: np.ndarray, cos_i: np.ndarray, noise: TofNoise,
+                rng: np.random.Generator) -> np.ndarray:
+    """A noisy copy of a clean depth image (0 = no reading stays 0)."""
+    d = depth.astype(np.float32).copy()
+    valid = d > 0
+    if noise.sigma_1m > 0:
+        d[valid] += (noise.sigma_1m * d[valid] ** 2 * rng.standard_normal(np.count_nonzero(valid))
+                     ).astype(np.float32)
+    if noise.flying_fraction > 0:
+        big = np.where(valid, depth, 50.0)  # background (no return) counts as far
+        edge = np.zeros_like(valid)
+        other = np.zeros_like(d)
+        for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
+            nb = np.roll(big, shift, axis=axis)
+            jump = (nb - big) > noise.edge_m  # this pixel is the near side of an edge
+            edge |= jump & valid
+            other = np.where(jump & valid, np.minimum(nb, big + 1.0), other)
+        fly = edge & (rng.random(d.shape) < noise.flying_fraction)
+        mix = rng.random(np.count_nonzero(fly)).astype(np.float32)
+        d[fly] = d[fly] + mix * (other[fly] - d[fly])
+    if noise.dropout > 0:
+        d[rng.random(d.shape) < noise.dropout] = 0
+    if noise.min_cos_incidence > 0:
+        d[valid & (cos_i < noise.min_cos_incidence)] = 0
+    d[d < 0] = 0
+    return d

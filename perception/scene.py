@@ -1,0 +1,142 @@
+"""A rendered scene: camera, operator, table and (optionally) the robot arm, with ground truth.
+
+Cameras (world frame, z up; the robot base at the origin faces +x, the
+operator stands across the table at x ~ 1.6-2.5 m facing -x):
+- `front`: a ToF camera on the robot side at 1.3 m height, looking at the
+  operator's chest (the ToF hand-guidance seed);
+- `top`: a camera 1.2 m above the operator's head height, looking down
+  over the operator and the table edge (the assembly seed).
+Resolutions: 224x171 (PMD pico flexx, 62 x 45 deg), 320x240 and 640x480
+(Kinect, 57 x 43 deg).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.frame import DepthFrame, Intrinsics, look_at
+from perception.human import BodyPose, HandTruth, Operator
+from perception.noise import TofNoise, apply_noise
+from perception.raycast import Box, Capsule, Plane, Primitive, Sphere, render
+
+RESOLUTIONS = {
+    "224x171": (224, 171, 62.0, 45.0),
+    "320x240": (320, 240, 57.0, 43.0),
+    "640x480": (640, 480, 57.0, 43.0),
+}
+
+
+def intrinsics_for(resolution: str) -> Intrinsics:
+    """Intrinsics of a named resolution (see RESOLUTIONS)."""
+    if resolution not in RESOLUTIONS:
+        raise ValueError(f"resolution must be one of {', '.join(RESOLUTIONS)}, got {resolution!r}")
+    w, h, hf, vf = RESOLUTIONS[resolution]
+    return Intrinsics.from_fov(w, h, hf, vf)
+
+
+@dataclass
+class Camera:
+    """A camera: intrinsics and pose."""
+
+    intrinsics: Intrinsics
+    T_world_camera: np.ndarray
+
+    @classmethod
+    def front(cls, resolution: str = "224x171", operator_x: float = 1.9,
+              height: float = 1.3, look_at_z: float = 1.25) -> Camera:
+        eye = np.array([0.25, 0.0, height])
+        return cls(intrinsics_for(resolution), look_at(eye, np.array([operator_x, 0.0, look_at_z])))
+
+    @classmethod
+    def top(cls, resolution: str = "224x171", operator_x: float = 1.45,
+            height: float = 2.9) -> Camera:
+        eye = np.array([operator_x - 0.25, 0.0, height])
+        return cls(intrinsics_for(resolution),
+                   look_at(eye, np.array([operator_x - 0.3, 0.0, 0.0]), up=(-1.0, 0.0, 0.0)))
+
+
+@dataclass
+class SceneConfig:
+    """What else is in view."""
+
+    table: bool = True
+    table_x: tuple[float, float] = (0.3, 1.2)  # [m] the table spans x in world
+    table_height: float = 0.75
+    noise: TofNoise = field(default_factory=TofNoise)
+
+
+@dataclass
+class RenderedFrame:
+    """A frame and its ground truth."""
+
+    frame: DepthFrame
+    hands: dict[str, HandTruth]
+    hand_visible: dict[str, float]  # visible pixel count of each hand
+    part_index: np.ndarray  # (h, w) primitive index per pixel (-1: none)
+    labels: list[str]  # part label of each primitive
+
+    def in_view(self, side: str, margin_px: float = 3.0, min_px: int = 40) -> bool:
+        """The hand lies wholly inside the image and at least `min_px` of it are seen."""
+        t = self.hands[side]
+        k = self.frame.intrinsics
+        T_cw = np.linalg.inv(self.frame.T_world_camera)
+        pts = np.array([t.tip, t.wrist, t.centre]) @ T_cw[:3, :3].T + T_cw[:3, 3]
+        if np.any(pts[:, 2] <= 0.1):
+            return False
+        uv = k.project(pts)
+        inside = ((uv[:, 0] >= margin_px) & (uv[:, 0] <= k.width - 1 - margin_px)
+                  & (uv[:, 1] >= margin_px) & (uv[:, 1] <= k.height - 1 - margin_px))
+        return bool(np.all(inside)) and self.hand_visible[side] >= min_px
+
+
+def _to_camera(p: Primitive, T_cw: np.ndarray) -> Primitive:
+    R, t = T_cw[:3, :3], T_cw[:3, 3]
+    if isinstance(p, Sphere):
+        return Sphere(R @ p.c + t, p.r, p.albedo)
+    if isinstance(p, Capsule):
+        return Capsule(R @ p.a + t, R @ p.b + t, p.r, p.albedo)
+    return Box(R @ p.c + t, R @ p.R, p.h, p.albedo)
+
+
+class SceneRenderer:
+    """Renders operator poses through one camera; keeps the ray table between frames."""
+
+    def __init__(self, camera: Camera, config: SceneConfig | None = None,
+                 extra: list[Primitive] | None = None):
+        self.camera = camera
+        self.config = config or SceneConfig()
+        self._rays = camera.intrinsics.rays()
+        self._T_cw = np.linalg.inv(camera.T_world_camera)
+        self.static: list[Primitive] = list(extra or [])
+        cfg = self.config
+        if cfg.table:
+            x0, x1 = cfg.table_x
+            self.static.append(Box(np.array([(x0 + x1) / 2, 0.0, cfg.table_height - 0.02]),
+                                   np.eye(3), np.array([(x1 - x0) / 2, 0.6, 0.02]), 0.6))
+        self._floor = True
+
+    def render(self, operator: Operator, pose: BodyPose, stamp_ns: int = 0,
+               rng: np.random.Generator | None = None) -> RenderedFrame:
+        """Depth + amplitude of the scene with `operator` in `pose`, plus ground truth."""
+        rng = rng or np.random.default_rng(0)
+        body, truths, labels = operator.primitives(pose)
+        prims_w = body + self.static
+        labels = labels + ["table"] * len(self.static) + ["floor"]
+        prims = [_to_camera(p, self._T_cw) for p in prims_w]
+        # the floor z = 0 as a plane in the camera frame: n_c . x = offset
+        R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]
+        n_c = R @ np.array([0.0, 0.0, 1.0])
+        prims.append(Plane(-n_c, float(-(n_c @ t)), 0.3))
+        k = self.camera.intrinsics
+        depth, cos_i, index = render(prims, k, self._rays)
+        noisy = apply_noise(depth, cos_i, self.config.noise, rng)
+        with np.errstate(divide="ignore"):
+            amp = np.where(depth > 0, cos_i / np.maximum(depth, 0.1) ** 2, 0).astype(np.float32)
+        label_arr = np.array(labels + ["none"])
+        part = label_arr[index]
+        visible = {s: float(np.count_nonzero(part == f"hand_{s}")) for s in ("left", "right")}
+        frame = DepthFrame(noisy, k, self.camera.T_world_camera.copy(), stamp_ns, amp,
+                           source="synthetic")
+        return RenderedFrame(frame, truths, visible, index, labels)

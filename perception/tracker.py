@@ -1,0 +1,448 @@
+"""Hand tracking from one depth frame: foreground, head, geodesic extremities, hands.
+
+Per frame (`HandTracker.update`):
+1. foreground: valid pixels inside the depth band, above the floor, nearer
+   than the background model by `bg_margin_m` when one is set; the largest
+   connected part is the body, smaller near parts are kept as possible hands
+   (a hand in front of the torso is cut off by the depth jump);
+2. head: the highest body point (world up) near the body's lateral middle;
+3. geodesic extremities by farthest-point iteration from the head (Dijkstra
+   from the head, then from head + extremities found so far); an extremity
+   that touches the leg cut, or is closer than `min_branch_m` to a source, is
+   not a hand;
+4. each hand: the pixels up to its wrist (the narrowest section of the
+   branch within ~one hand length of the tip), its 3D centroid pushed back
+   along the view ray for the surface bias, PCA orientation with the forearm
+   direction from the geodesic route, and the head->hand route sampled at 6
+   points;
+5. left/right: nearest to the previous hands, else by the operator's side.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from perception.frame import DepthFrame
+from perception.geodesic import BodyGraph, build_graph, path_to, sample_route
+
+
+@dataclass
+class TrackerConfig:
+    """Settings of the tracker (defaults work for a person 1-3 m from the camera)."""
+
+    near_m: float = 0.2  # depth band [m]
+    far_m: float = 3.5
+    floor_margin_m: float = 0.04  # ignore points this close to the floor (world z)
+    bg_margin_m: float = 0.06  # foreground = nearer than the background by this much
+    target_nodes: int = 2500  # the grid stride is chosen to give about this many body nodes
+    cut_m: float = 0.10  # edges longer than this are cut
+    min_branch_m: float = 0.30  # an extremity this close (geodesic) to a source is not a limb
+    max_extremities: int = 7
+    head_band_m: float = 0.15  # the head lies within this lateral distance of the body middle
+    leg_cut_fraction: float = 0.30  # drop points below this fraction of the head height
+    min_hand_px_area_m2: float = 0.002  # hand blobs smaller than this are noise [m^2]
+    max_hand_px_area_m2: float = 0.03  # larger: a torso corner, not a hand [m^2]
+    facing_world: tuple[float, float, float] | None = None  # operator's facing; None: toward camera
+    palm_bias_m: float = 0.012  # surface-to-centre offset of an open palm along the view ray
+    assoc_max_m: float = 0.35  # previous-hand association radius
+    noise_sigma_1m: float = 0.005  # expected depth noise at 1 m (membership tolerance) [m]
+
+
+@dataclass
+class Hand:
+    """One tracked hand (camera frame unless named world)."""
+
+    side: str
+    detected: bool
+    p_camera: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    p_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    R_camera: np.ndarray = field(default_factory=lambda: np.eye(3))  # columns x (to fingers), y, z (normal)
+    R_world: np.ndarray = field(default_factory=lambda: np.eye(3))
+    route: np.ndarray = field(default_factory=lambda: np.zeros((6, 3)))  # head->hand, world, from head
+    pixels: tuple[np.ndarray, np.ndarray] = (np.zeros(0, int), np.zeros(0, int))  # (rows, cols)
+    area_m2: float = 0.0
+    confidence: float = 0.0
+    posture: str = "unknown"
+    posture_confidence: float = 0.0
+    connected: bool = True  # False: a near blob cut off from the body (hand before the torso)
+
+
+@dataclass
+class TrackResult:
+    """Everything one frame gave."""
+
+    hands: dict[str, Hand]
+    head_world: np.ndarray | None
+    body_pixels: int
+    stage_ms: dict[str, float]
+    person: bool  # a body was found
+
+
+def _rot_to_quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return (float(x), float(y), float(z), float(w))
+
+
+class HandTracker:
+    """Stateful tracker (remembers the previous hands for left/right association)."""
+
+    def __init__(self, config: TrackerConfig | None = None):
+        self.config = config or TrackerConfig()
+        self.background: np.ndarray | None = None
+        self._prev: dict[str, np.ndarray] = {}
+        self._rays_key = None
+        self._rays = None
+
+    def set_background(self, frames: list[np.ndarray]) -> None:
+        """Learn the static scene from depth images without the operator (per-pixel median)."""
+        stack = np.stack([np.where(f > 0, f, np.nan) for f in frames])
+        with np.errstate(all="ignore"):
+            bg = np.nanmedian(stack, axis=0)
+        self.background = np.where(np.isfinite(bg), bg, 0).astype(np.float32)
+
+    def reset(self) -> None:
+        """Forget the previous hands (a new sequence)."""
+        self._prev = {}
+
+    # -- stages ------------------------------------------------------------------------------
+    def _points(self, depth: np.ndarray, frame: DepthFrame) -> np.ndarray:
+        k = frame.intrinsics
+        key = (k.fx, k.fy, k.cx, k.cy, k.width, k.height)
+        if key != self._rays_key:
+            self._rays, self._rays_key = k.rays(), key
+        return self._rays * np.nan_to_num(depth, nan=0.0)[..., None]
+
+    def _foreground(self, frame: DepthFrame, pts: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        d = frame.depth
+        fg = np.isfinite(d) & (d > cfg.near_m) & (d < cfg.far_m)
+        if frame.frame_id != "camera":
+            T = frame.T_world_camera
+            z_world = pts @ T[2, :3] + T[2, 3]
+            fg &= z_world > cfg.floor_margin_m
+        if self.background is not None and self.background.shape == d.shape:
+            bg = self.background
+            fg &= (bg <= 0) | (d < bg - cfg.bg_margin_m)
+        return fg
+
+    def update(self, frame: DepthFrame) -> TrackResult:
+        """Track the hands in one frame."""
+        cfg = self.config
+        t0 = time.perf_counter()
+        ms: dict[str, float] = {}
+        # a 5x5 median against range noise and flying pixels: noisy depth makes geodesic
+        # paths zigzag (3x too long at 2.5 m with ToF noise)
+        raw = np.nan_to_num(frame.depth, nan=0.0).astype(np.float32)
+        depth_s = cv2.medianBlur(raw, 5)
+        depth_s = np.where(depth_s > 0, depth_s, raw)  # thin parts (fingers) keep their depth
+        pts = self._points(depth_s, frame)
+        pts_raw = self._points(raw, frame)
+        fg = self._foreground(frame, pts)
+        t1 = time.perf_counter()
+        ms["foreground"] = (t1 - t0) * 1e3
+        n_fg = int(np.count_nonzero(fg))
+        empty = TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
+        if n_fg < 50:
+            return empty
+        stride = max(1, int(np.sqrt(n_fg / cfg.target_nodes) + 0.5))
+        grid_fg = fg[::stride, ::stride]
+        grid_pts = pts[::stride, ::stride]
+        up = frame.up_camera
+        height = grid_pts @ up  # height along world up, up to a constant
+        if frame.frame_id != "camera":
+            height = height + frame.T_world_camera[2, 3]  # camera-frame up . p + camera z = world z
+        graph = build_graph(grid_pts, grid_fg, stride, cfg.cut_m)
+        t2 = time.perf_counter()
+        ms["graph"] = (t2 - t1) * 1e3
+        ncomp, comp = graph.components()
+        sizes = np.bincount(comp)
+        body_c = int(np.argmax(sizes))
+        body = comp == body_c
+        if sizes[body_c] < 30:
+            return empty
+        h_nodes = height[graph.rows // stride, graph.cols // stride]  # world height of each node
+        # head: highest body node near the lateral middle
+        lateral_axis = self._lateral_axis(frame, up)
+        lat = graph.points @ lateral_axis
+        lat_mid = np.median(lat[body])
+        band = body & (np.abs(lat - lat_mid) < cfg.head_band_m)
+        if not np.any(band):
+            band = body
+        top = np.max(h_nodes[band])
+        cand = np.nonzero(band & (h_nodes > top - 0.12))[0]
+        head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
+        head_p = graph.points[head]
+        # the leg cut (only when the floor height is known)
+        keep = np.ones(graph.n, bool)
+        cut_h = None
+        if frame.frame_id != "camera" and top > 1.0:
+            cut_h = cfg.leg_cut_fraction * top
+            # below the crotch and within the hips' lateral band: legs, not arms
+            legs = (h_nodes < 0.47 * top) & (np.abs(lat - lat_mid) < 0.09 * top)
+            keep = (h_nodes > cut_h) & ~legs
+        d_head, pred, _ = graph.distances(head, return_predecessors=True)
+        d_head = np.where(keep, d_head, np.inf)
+        t3 = time.perf_counter()
+        ms["dijkstra_head"] = (t3 - t2) * 1e3
+        # farthest-point extremities
+        d_all = d_head.copy()
+        extremities: list[int] = []
+        for _ in range(cfg.max_extremities):
+            finite = np.isfinite(d_all)
+            if not np.any(finite):
+                break
+            e = int(np.argmax(np.where(finite, d_all, -1)))
+            if d_all[e] < cfg.min_branch_m:
+                break
+            extremities.append(e)
+            d_e = graph.distances(e)
+            d_all = np.minimum(d_all, np.where(keep, d_e, np.inf))
+        t4 = time.perf_counter()
+        ms["extremities"] = (t4 - t3) * 1e3
+        candidates = []
+        limb_points: list[np.ndarray] = []  # surface points along accepted hands' routes
+        hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
+        self.debug = []
+        for e in sorted(extremities, key=lambda n: -d_head[n]):
+            if cut_h is not None and h_nodes[e] < cut_h + 0.06:
+                self.debug.append(("leg", e))
+                continue  # a leg stump at the cut
+            if limb_points and min(np.min(np.linalg.norm(lp - graph.points[e], axis=1))
+                                   for lp in limb_points) < 0.07:
+                self.debug.append(("on_limb", e))
+                continue  # on the way to a hand already found (an elbow)
+            cand_hand = self._hand_from_tip(frame, graph, e, pts_raw, keep, True, hand_len, depth_s)
+            self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
+                               float(d_head[e]), getattr(self, "_why", "")))
+            if cand_hand is not None:
+                path = path_to(pred, e)
+                limb_points.append(graph.points[path])
+                cand_hand.route = sample_route(graph.points, path, 6)
+                candidates.append(cand_hand)
+        # near blobs cut off from the body (a hand before the torso)
+        body_depth = np.median(graph.points[body, 2])
+        for c in range(ncomp):
+            if c == body_c or sizes[c] < 4:
+                continue
+            nodes = np.nonzero(comp == c)[0]
+            p = graph.points[nodes]
+            if np.median(p[:, 2]) > body_depth - 0.05 or np.linalg.norm(p.mean(0) - head_p) > 1.0:
+                self.debug.append(("blob_far", int(sizes[c]), float(np.median(p[:, 2]) - body_depth)))
+                continue
+            tip = int(nodes[np.argmin(p[:, 2])])  # an arm raised toward the camera: hand nearest
+            cand_hand = self._hand_from_tip(frame, graph, tip, pts_raw, comp == c, False, hand_len,
+                                            depth_s)
+            self.debug.append(("blob_hand" if cand_hand is not None else "blob_not_hand",
+                               int(sizes[c]), getattr(self, "_why", "")))
+            if cand_hand is None:
+                continue
+            # the arm's branch in the body now ends where the blob cut it off: drop that stub
+            # (its pixels touch the blob's in the image)
+            blob_px = np.zeros(frame.depth.shape, bool)
+            blob_px[graph.rows[nodes], graph.cols[nodes]] = True
+            blob_px = cv2.dilate(blob_px.astype(np.uint8), np.ones((3 * stride + 1,) * 2, np.uint8)) > 0
+            candidates = [h for h in candidates
+                          if np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.25
+                          and not np.any(blob_px[h.pixels])]
+            cand_hand.priority = 1  # type: ignore[attr-defined]
+            cand_hand.route = sample_route(
+                np.vstack([head_p, cand_hand.p_camera]), np.array([1, 0]))
+            candidates.append(cand_hand)
+        t5 = time.perf_counter()
+        ms["hands"] = (t5 - t4) * 1e3
+        # blobs cut off before the body first, then by how far along the body they are
+        candidates.sort(key=lambda h: -getattr(h, "priority", 0))
+        chosen: list[Hand] = []
+        for h in candidates:
+            if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10 for c in chosen):
+                chosen.append(h)
+        candidates = chosen
+        hands = self._associate(frame, candidates[:2], head_p, lateral_axis)
+        for hand in hands.values():
+            if hand.detected:
+                hand.p_world = frame.to_world(hand.p_camera)
+                hand.R_world = (frame.T_world_camera[:3, :3] @ hand.R_camera
+                                if frame.frame_id != "camera" else hand.R_camera)
+                hand.route = (hand.route - head_p) @ (frame.T_world_camera[:3, :3].T
+                                                      if frame.frame_id != "camera" else np.eye(3))
+        ms["associate"] = (time.perf_counter() - t5) * 1e3
+        ms["total"] = (time.perf_counter() - t0) * 1e3
+        head_w = frame.to_world(head_p)
+        return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
+
+    def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
+        """The operator's right, camera frame (horizontal)."""
+        cfg = self.config
+        if cfg.facing_world is not None and frame.frame_id != "camera":
+            facing = frame.T_world_camera[:3, :3].T @ np.asarray(cfg.facing_world, dtype=float)
+        else:
+            facing = -np.array([0.0, 0.0, 1.0])  # toward the camera
+        facing = facing - (facing @ up) * up
+        if np.linalg.norm(facing) < 1e-6:
+            facing = -np.array([0.0, 1.0, 0.0]) - (-(up[1])) * up
+        facing /= np.linalg.norm(facing)
+        right = np.cross(facing, up)
+        return right / np.linalg.norm(right)
+
+    def _hand_from_tip(self, frame: DepthFrame, graph: BodyGraph, tip: int, pts: np.ndarray,
+                       allowed: np.ndarray, connected: bool, hand_len: float = 0.19,
+                       depth_s: np.ndarray | None = None) -> Hand | None:
+        """The hand at the end of a branch: pixels from the tip up to the wrist."""
+        cfg = self.config
+        d_tip = np.where(allowed, graph.distances(tip), np.inf)
+        reach = 0.28  # [m] along the branch: the hand and some forearm
+        near = np.nonzero(d_tip < reach)[0]
+        if len(near) < 3:
+            return None
+        # only nodes near the branch's line (not torso parts within reach of the tip)
+        tip_p = graph.points[tip]
+        rel = graph.points[near] - tip_p
+        far_n = d_tip[near] > 0.5 * reach
+        ax0 = rel[far_n].mean(0) if np.count_nonzero(far_n) >= 2 else rel.mean(0)
+        if np.linalg.norm(ax0) > 1e-6:
+            ax0 = ax0 / np.linalg.norm(ax0)
+            radial = np.linalg.norm(rel - np.outer(rel @ ax0, ax0), axis=1)
+            near = near[radial < 0.13]
+        if len(near) < 3:
+            return None
+        # a hand ends an elongated limb; a corner of the torso is a flat patch
+        q0 = graph.points[near] - graph.points[near].mean(0)
+        ev0 = np.linalg.eigvalsh(q0.T @ q0 / len(near))
+        if ev0[2] < 2.0 * ev0[1]:
+            self._why = f"not elongated ({np.sqrt(ev0[2] / max(ev0[1], 1e-12)):.2f})"
+            return None
+        s = graph.stride
+        # full-resolution pixels of these grid cells
+        rr = np.broadcast_to(graph.rows[near][:, None, None] + np.arange(s)[None, :, None],
+                             (len(near), s, s)).ravel()
+        cc = np.broadcast_to(graph.cols[near][:, None, None] + np.arange(s)[None, None, :],
+                             (len(near), s, s)).ravel()
+        dd = np.repeat(d_tip[near], s * s)
+        zref = np.repeat(graph.points[near, 2], s * s)
+        h, w = frame.depth.shape
+        ok = (rr < h) & (cc < w)
+        rr, cc, dd, zref = rr[ok], cc[ok], dd[ok], zref[ok]
+        z = frame.depth[rr, cc]
+        tol = 0.04 + 3.0 * cfg.noise_sigma_1m * zref ** 2
+        ok = np.isfinite(z) & (z > 0) & (np.abs(z - zref) < tol)
+        rr, cc, dd, z = rr[ok], cc[ok], dd[ok], z[ok]
+        if len(z) < 5:
+            return None
+        k = frame.intrinsics
+        px_area = (z / k.fx) * (z / k.fy)
+        p = pts[rr, cc]
+        # the branch axis: principal direction of hand + forearm, pointing to the forearm
+        w_ = px_area / px_area.sum()
+        mean = w_ @ p
+        q_ = p - mean
+        _, vecs = np.linalg.eigh((q_ * w_[:, None]).T @ q_)
+        axis = vecs[:, 2]
+        far = dd > 0.6 * reach
+        if np.count_nonzero(far) >= 3 and (p[far].mean(0) - tip_p) @ axis < 0:
+            axis = -axis
+        elif np.count_nonzero(far) < 3 and (mean - tip_p) @ axis < 0:
+            axis = -axis
+        along = (p - tip_p) @ axis
+        along -= along.min()  # from the most distal point of the hand, not the geodesic tip
+        # width profile: metric area per cm along the axis; the wrist is the narrowest
+        # section after the widest part of the hand; none (edge-on hand): one hand length
+        nb = int(reach / 0.01)
+        bins = np.clip((along / 0.01).astype(int), 0, nb - 1)
+        prof = np.convolve(np.bincount(bins, weights=px_area, minlength=nb), np.ones(3) / 3, "same")
+        # a fist's wrist is ~0.6 hand lengths behind its front, an open hand's one length
+        lo, hi = int(0.5 * hand_len / 0.01), min(int(1.15 * hand_len / 0.01) + 1, nb)
+        i_min = lo + int(np.argmin(prof[lo:hi]))
+        peak = prof[:i_min].max() if i_min > 0 else 0.0
+        wrist = i_min if prof[i_min] < 0.75 * peak else int(round(hand_len / 0.01))
+        self._last_profile = (prof, lo, hi, i_min, wrist)
+        sel = bins <= wrist
+        rr, cc, p, px_area = rr[sel], cc[sel], p[sel], px_area[sel]
+        on_border = (rr.min() <= 1) | (cc.min() <= 1) | (rr.max() >= h - 2) | (cc.max() >= w - 2)
+        if on_border and np.count_nonzero((rr <= 1) | (cc <= 1) | (rr >= h - 2) | (cc >= w - 2)) > 2:
+            self._why = "cut by the image border"
+            return None
+        area = float(px_area.sum())
+        if not cfg.min_hand_px_area_m2 <= area <= cfg.max_hand_px_area_m2:
+            self._why = f"area {area * 1e4:.0f} cm2"
+            return None
+        centroid = (p * px_area[:, None]).sum(0) / area
+        q = p - centroid
+        cov = (q * px_area[:, None]).T @ q / area
+        evals, evecs = np.linalg.eigh(cov)
+        normal = evecs[:, 0]
+        if normal @ centroid > 0:  # the visible side faces the camera
+            normal = -normal
+        x = -axis - (-axis @ normal) * normal  # wrist -> fingers, in the hand's plane
+        if np.linalg.norm(x) < 1e-6:
+            x = evecs[:, 2] - (evecs[:, 2] @ normal) * normal
+        x /= np.linalg.norm(x)
+        R = np.column_stack([x, np.cross(normal, x), normal])
+        conf = float(np.clip(area / 0.004, 0.2, 1.0))
+        hand = Hand("", True, centroid.copy(), centroid.copy(), R, R, np.zeros((6, 3)), (rr, cc),
+                    area, conf, connected=connected)
+        hand.p_surface = centroid  # type: ignore[attr-defined]
+        hand.tip = tip_p  # type: ignore[attr-defined]
+        hand.forearm_axis = axis  # type: ignore[attr-defined]
+        return hand
+
+    def _route(self, frame, graph: BodyGraph, pred: np.ndarray, tip: int, head: int) -> np.ndarray:
+        path = path_to(pred, tip)
+        return sample_route(graph.points, path, 6)
+
+    def _associate(self, frame: DepthFrame, cands: list[Hand], head_p: np.ndarray,
+                   right_axis: np.ndarray) -> dict[str, Hand]:
+        cfg = self.config
+        out = {s: Hand(s, False) for s in ("left", "right")}
+        sides: list[str] = []
+        if cands and self._prev:
+            best, best_cost = None, np.inf
+            options = [("left", "right"), ("right", "left")] if len(cands) == 2 else [("left",), ("right",)]
+            for opt in options:
+                cost, ok = 0.0, True
+                for h, s in zip(cands, opt):
+                    if s in self._prev:
+                        dist = np.linalg.norm(h.p_camera - self._prev[s])
+                        if dist > cfg.assoc_max_m:
+                            ok = False
+                        cost += dist
+                    else:
+                        cost += cfg.assoc_max_m
+                if ok and cost < best_cost:
+                    best, best_cost = opt, cost
+            if best is not None:
+                sides = list(best)
+        if not sides:
+            sides = ["right" if (h.p_camera - head_p) @ right_axis > 0 else "left" for h in cands]
+            if len(sides) == 2 and sides[0] == sides[1]:
+                lat = [(h.p_camera - head_p) @ right_axis for h in cands]
+                sides = ["right", "left"] if lat[0] > lat[1] else ["left", "right"]
+        new_prev = {}
+        for h, s in zip(cands, sides):
+            h.side = s
+            out[s] = h
+            new_prev[s] = h.p_camera
+        self._prev = new_prev
+        return out
+
+    @staticmethod
+    def quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
+        """A rotation matrix as a unit quaternion (x, y, z, w)."""
+        return _rot_to_quat_xyzw(R)
+
+
+def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.012) -> None:
+    """Push the surface centroid back along the view ray to the hand's volume centre."""
+    if not hand.detected:
+        return
+    p = hand.p_surface if hasattr(hand, "p_surface") else hand.p_camera
+    if posture == "palm":
+        bias = palm_bias_m
+    else:  # a roughly round blob: 2/3 of its radius (visible cap of a sphere)
+        bias = 2.0 / 3.0 * np.sqrt(hand.area_m2 / np.pi)
+    hand.p_camera = p + bias * p / np.linalg.norm(p)
