@@ -33,10 +33,11 @@ class BodyGraph:
     def n(self) -> int:
         return len(self.rows)
 
-    def distances(self, sources, return_predecessors: bool = False):
-        """Geodesic distances [m] from one or several source nodes (min over them)."""
+    def distances(self, sources, return_predecessors: bool = False, limit: float = np.inf):
+        """Geodesic distances [m] from one or several source nodes (min over them);
+        nodes beyond `limit` are left at inf (much faster for a local search)."""
         return dijkstra(self.matrix, directed=False, indices=sources, min_only=True,
-                        return_predecessors=return_predecessors)
+                        return_predecessors=return_predecessors, limit=limit)
 
     def components(self) -> tuple[int, np.ndarray]:
         """Connected components: count and label per node."""

@@ -7,12 +7,13 @@ hand), so a user can train them on their own camera's images.
 - `sift_bow_svm` (the seed, as published): SIFT keypoints and descriptors on the
   greyscale crop (resized to 96 px), k-means vocabulary, normalised
   bag-of-words histogram, SVM with C = 1000 (RBF kernel).
-- `shape_svm` (ours): the hand's silhouette and relief, which is what tells an
-  open spread hand from a fist: solidity (area / convex hull), convexity
-  defect depths (the gaps between fingers), extent, elongation, Hu moments, a
-  coarse 8x8 occupancy grid and gradient-orientation histograms of the mask, fed to
-  a standardised RBF SVM. No keypoints are needed, so it also works on tiny
-  crops where SIFT finds none.
+- `shape_svm` (ours): the hand's silhouette, which is what tells an open
+  spread hand from a fist: solidity (area / convex hull), convexity defect
+  depths (the gaps between fingers), extent, elongation, Hu moments, a coarse
+  8x8 occupancy grid, orientation histograms of the mask and a 4x4-cell
+  HOG of the mask, fed to a standardised RBF SVM (C = 1000, as the seed)
+  evaluated in numpy. No keypoints are needed, so it also works on tiny crops
+  where SIFT finds none, and it costs a fraction of SIFT's time.
 """
 
 from __future__ import annotations
@@ -72,10 +73,36 @@ def to_u8(crop: np.ndarray, size: int | None = None) -> np.ndarray:
 
 
 # -- features -----------------------------------------------------------------------------
+def _square(a: np.ndarray, n: int) -> np.ndarray:
+    h, w = a.shape
+    side = max(h, w)
+    out = np.zeros((side, side), np.float32)
+    out[(side - h) // 2:(side - h) // 2 + h, (side - w) // 2:(side - w) // 2 + w] = a
+    return cv2.resize(out, (n, n), interpolation=cv2.INTER_AREA)
+
+
+def mask_hog(crop: np.ndarray, n: int = 32, cell: int = 8, bins: int = 9) -> np.ndarray:
+    """Gradient-orientation histograms (HOG-like, 4x4 cells) of the hand mask, L2-normalised."""
+    m = _square(hand_mask(crop).astype(np.float32), n)
+    gx = cv2.Sobel(m, cv2.CV_32F, 1, 0)
+    gy = cv2.Sobel(m, cv2.CV_32F, 0, 1)
+    mag = np.hypot(gx, gy)
+    ang = np.minimum(((np.arctan2(gy, gx) % np.pi) / np.pi * bins).astype(int), bins - 1)
+    k = n // cell
+    cell_id = (np.arange(n)[:, None] // cell) * k + (np.arange(n)[None, :] // cell)
+    h = np.bincount((cell_id * bins + ang).ravel(), weights=mag.ravel(), minlength=k * k * bins)
+    return h / (np.linalg.norm(h) + 1e-9)
+
+
 def shape_features(crop: np.ndarray) -> np.ndarray:
-    """The `shape_svm` feature vector of one crop (fixed length)."""
+    """The `shape_svm` feature vector of one crop (fixed length): silhouette + mask HOG."""
+    return np.concatenate([_silhouette(crop), mask_hog(crop)])
+
+
+def _silhouette(crop: np.ndarray) -> np.ndarray:
+    """Scale-free silhouette numbers: solidity, defects, extent, elongation, Hu, occupancy."""
     mask = hand_mask(crop).astype(np.uint8)
-    n_feat = 12 + 64 + 16
+    n_feat = 12 + 64 + 16  # head numbers, 8x8 occupancy, 16 orientation bins
     if mask.sum() < 5:
         return np.zeros(n_feat)
     s = 64 / max(mask.shape)
@@ -103,7 +130,7 @@ def shape_features(crop: np.ndarray) -> np.ndarray:
         try:
             d = cv2.convexityDefects(c, hull_idx)
             if d is not None:
-                depths = sorted((d[:, 0, 3] / 256.0 / scale).tolist(), reverse=True)
+                depths = sorted((d.reshape(-1, 4)[:, 3] / 256.0 / scale).tolist(), reverse=True)
         except cv2.error:
             depths = []
     depths = (depths + [0.0] * 4)[:4]
@@ -145,6 +172,7 @@ class PostureClassifier:
             raise PerceptionError(f"posture method must be one of {', '.join(METHODS)}, got {self.method!r}")
         self._model = None
         self._kmeans = None
+        self._fast = None
         self._sift = _Sift() if self.method == "sift_bow_svm" else None
 
     def _bow(self, desc: np.ndarray) -> np.ndarray:
@@ -185,17 +213,33 @@ class PostureClassifier:
             X = np.array([shape_features(c) for c in it])
             self._model = make_pipeline(StandardScaler(), SVC(C=self.C, kernel="rbf", gamma="scale"))
         self._model.fit(X, y)
+        self._fast = None
         self.meta.update(trained_on=len(labels), per_class={c: int((y == i).sum()) for i, c in
                                                             enumerate(CLASSES)},
                          train_s=round(time.time() - t0, 2))
         return self
+
+    def _margin(self, x: np.ndarray) -> np.ndarray:
+        """SVM decision values; for shape_svm evaluated in numpy (sklearn costs ~0.3 ms a call)."""
+        if self.method == "shape_svm" and self._fast is None:
+            scaler, svc = self._model[0], self._model[-1]
+            gamma = svc._gamma
+            self._fast = (scaler.mean_, scaler.scale_, svc.support_vectors_, svc.dual_coef_[0],
+                          svc.intercept_[0], gamma, np.einsum("ij,ij->i", svc.support_vectors_,
+                                                              svc.support_vectors_))
+        if self._fast is not None:
+            mean, scale, sv, coef, b, gamma, sv2 = self._fast
+            z = (x - mean) / scale
+            d2 = sv2[None, :] - 2 * z @ sv.T + np.einsum("ij,ij->i", z, z)[:, None]
+            return np.exp(-gamma * np.maximum(d2, 0)) @ coef + b
+        return self._model.decision_function(x)
 
     def predict(self, crop: np.ndarray) -> tuple[str, float]:
         """(label, confidence in [0.5, 1]) for one crop."""
         if self._model is None:
             raise PerceptionError("the posture classifier is not trained; fit or load a model")
         x = self.features([crop])
-        margin = float(self._model.decision_function(x)[0])
+        margin = float(self._margin(x)[0])
         label = CLASSES[int(margin > 0)]
         return label, float(1.0 / (1.0 + np.exp(-2.0 * abs(margin))))
 
@@ -203,7 +247,7 @@ class PostureClassifier:
         """Labels of several crops."""
         if not crops:
             return []
-        m = self._model.decision_function(self.features(crops))
+        m = self._margin(self.features(crops))
         return [CLASSES[int(v > 0)] for v in m]
 
     # -- persistence -------------------------------------------------------------------------
@@ -235,7 +279,7 @@ class PostureClassifier:
             raise PerceptionError(f"{path} has model format {d.get('format')} / classes "
                                   f"{d.get('classes')}; this build reads format {MODEL_FORMAT}")
         obj = cls(d["method"], d["vocabulary_size"], d["C"], meta=d["meta"])
-        obj._model, obj._kmeans = d["model"], d["kmeans"]
+        obj._model, obj._kmeans, obj._fast = d["model"], d["kmeans"], None
         return obj
 
 

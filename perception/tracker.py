@@ -49,6 +49,7 @@ class TrackerConfig:
     facing_world: tuple[float, float, float] | None = None  # operator's facing; None: toward camera
     palm_bias_m: float = 0.012  # surface-to-centre offset of an open palm along the view ray
     assoc_max_m: float = 0.35  # previous-hand association radius
+    near_margin_m: float = 0.15  # parts this much nearer than the torso are looked at by depth
     noise_sigma_1m: float = 0.005  # expected depth noise at 1 m (membership tolerance) [m]
 
 
@@ -98,6 +99,8 @@ class HandTracker:
         self._prev: dict[str, np.ndarray] = {}
         self._rays_key = None
         self._rays = None
+        self._up_key = None
+        self._ray_up = None
 
     def set_background(self, frames: list[np.ndarray]) -> None:
         """Learn the static scene from depth images without the operator (per-pixel median)."""
@@ -111,21 +114,23 @@ class HandTracker:
         self._prev = {}
 
     # -- stages ------------------------------------------------------------------------------
-    def _points(self, depth: np.ndarray, frame: DepthFrame) -> np.ndarray:
+    def _ensure_rays(self, frame: DepthFrame) -> None:
         k = frame.intrinsics
         key = (k.fx, k.fy, k.cx, k.cy, k.width, k.height)
         if key != self._rays_key:
             self._rays, self._rays_key = k.rays(), key
-        return self._rays * np.nan_to_num(depth, nan=0.0)[..., None]
+            self._up_key = None
 
-    def _foreground(self, frame: DepthFrame, pts: np.ndarray) -> np.ndarray:
+    def _foreground(self, frame: DepthFrame, d: np.ndarray) -> np.ndarray:
         cfg = self.config
-        d = frame.depth
-        fg = np.isfinite(d) & (d > cfg.near_m) & (d < cfg.far_m)
+        self._ensure_rays(frame)
+        fg = (d > cfg.near_m) & (d < cfg.far_m)
         if frame.frame_id != "camera":
             T = frame.T_world_camera
-            z_world = pts @ T[2, :3] + T[2, 3]
-            fg &= z_world > cfg.floor_margin_m
+            key = tuple(np.round(T[2, :], 9))
+            if key != self._up_key:  # world z per unit depth along each pixel's ray
+                self._ray_up, self._up_key = self._rays @ T[2, :3], key
+            fg &= d * self._ray_up + T[2, 3] > cfg.floor_margin_m
         if self.background is not None and self.background.shape == d.shape:
             bg = self.background
             fg &= (bg <= 0) | (d < bg - cfg.bg_margin_m)
@@ -141,9 +146,7 @@ class HandTracker:
         raw = np.nan_to_num(frame.depth, nan=0.0).astype(np.float32)
         depth_s = cv2.medianBlur(raw, 5)
         depth_s = np.where(depth_s > 0, depth_s, raw)  # thin parts (fingers) keep their depth
-        pts = self._points(depth_s, frame)
-        pts_raw = self._points(raw, frame)
-        fg = self._foreground(frame, pts)
+        fg = self._foreground(frame, depth_s)
         t1 = time.perf_counter()
         ms["foreground"] = (t1 - t0) * 1e3
         n_fg = int(np.count_nonzero(fg))
@@ -152,42 +155,66 @@ class HandTracker:
             return empty
         stride = max(1, int(np.sqrt(n_fg / cfg.target_nodes) + 0.5))
         grid_fg = fg[::stride, ::stride]
-        grid_pts = pts[::stride, ::stride]
+        grid_pts = self._rays[::stride, ::stride] * depth_s[::stride, ::stride, None]
         up = frame.up_camera
-        height = grid_pts @ up  # height along world up, up to a constant
+        height = grid_pts @ up  # world height (z) of each grid cell, up to the camera height
         if frame.frame_id != "camera":
-            height = height + frame.T_world_camera[2, 3]  # camera-frame up . p + camera z = world z
-        graph = build_graph(grid_pts, grid_fg, stride, cfg.cut_m)
-        t2 = time.perf_counter()
-        ms["graph"] = (t2 - t1) * 1e3
-        ncomp, comp = graph.components()
-        sizes = np.bincount(comp)
-        body_c = int(np.argmax(sizes))
-        body = comp == body_c
-        if sizes[body_c] < 30:
-            return empty
-        h_nodes = height[graph.rows // stride, graph.cols // stride]  # world height of each node
-        # head: highest body node near the lateral middle
+            height = height + frame.T_world_camera[2, 3]
         lateral_axis = self._lateral_axis(frame, up)
-        lat = graph.points @ lateral_axis
-        lat_mid = np.median(lat[body])
-        band = body & (np.abs(lat - lat_mid) < cfg.head_band_m)
+        lat_grid = grid_pts @ lateral_axis
+        # the body: the largest 2-D connected part of the foreground; head: its highest
+        # point near its lateral middle
+        n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
+        if n_lab < 2:
+            return empty
+        body_lab = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        body2d = lab == body_lab
+        if np.count_nonzero(body2d) < 30:
+            return empty
+        rows_b = np.nonzero(body2d.any(axis=1))[0]
+        r0, r1 = rows_b[0], rows_b[-1]
+        mid_rows = body2d.copy()  # the middle third of the body's image rows: the torso
+        mid_rows[: r0 + (r1 - r0) // 3] = False
+        mid_rows[r1 - (r1 - r0) // 3 + 1:] = False
+        lat_mid = float(np.median(lat_grid[mid_rows if np.any(mid_rows) else body2d]))
+        band = body2d & (np.abs(lat_grid - lat_mid) < cfg.head_band_m)
         if not np.any(band):
-            band = body
-        top = np.max(h_nodes[band])
-        cand = np.nonzero(band & (h_nodes > top - 0.12))[0]
-        head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
-        head_p = graph.points[head]
-        # the leg cut (only when the floor height is known)
-        keep = np.ones(graph.n, bool)
+            band = body2d
+        top = float(np.max(height[band]))
+        # the leg cut (only when the floor height is known): below the knees, and below the
+        # crotch within the hips' lateral band, the body is legs, not arms
         cut_h = None
+        use = grid_fg.copy()
         if frame.frame_id != "camera" and top > 1.0:
             cut_h = cfg.leg_cut_fraction * top
-            # below the crotch and within the hips' lateral band: legs, not arms
-            legs = (h_nodes < 0.47 * top) & (np.abs(lat - lat_mid) < 0.09 * top)
-            keep = (h_nodes > cut_h) & ~legs
+            legs = (height < 0.47 * top) & (np.abs(lat_grid - lat_mid) < 0.09 * top)
+            use &= (height > cut_h) & ~legs
+        graph = build_graph(grid_pts, use, stride, cfg.cut_m)
+        t2 = time.perf_counter()
+        ms["graph"] = (t2 - t1) * 1e3
+        if graph.n < 30:
+            return empty
+        gr, gc = graph.rows // stride, graph.cols // stride
+        h_nodes = height[gr, gc]
+        lat = lat_grid[gr, gc]
+        body = body2d[gr, gc]
+        band_n = body & (np.abs(lat - lat_mid) < cfg.head_band_m)
+        if not np.any(band_n):
+            band_n = body
+        # the head must sit on the main body graph (not on a speck of flying pixels)
+        _, comp = graph.components()
+        main = comp == np.bincount(comp[body]).argmax() if np.any(body) else comp == 0
+        band_n &= main
+        if not np.any(band_n):
+            return empty
+        top = min(top, float(h_nodes[band_n].max()))
+        cand = np.nonzero(band_n & (h_nodes > top - 0.12))[0]
+        if len(cand) == 0:
+            return empty
+        head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
+        head_p = graph.points[head]
+        keep = np.ones(graph.n, bool)
         d_head, pred, _ = graph.distances(head, return_predecessors=True)
-        d_head = np.where(keep, d_head, np.inf)
         t3 = time.perf_counter()
         ms["dijkstra_head"] = (t3 - t2) * 1e3
         # farthest-point extremities
@@ -210,6 +237,9 @@ class HandTracker:
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
         self.debug = []
         for e in sorted(extremities, key=lambda n: -d_head[n]):
+            if cut_h is not None and h_nodes[e] < 0.5 * top and abs(lat[e] - lat_mid) < 0.11 * top:
+                self.debug.append(("leg", e))
+                continue  # a leg, seen down to where the image or the cut ends it
             if cut_h is not None and h_nodes[e] < cut_h + 0.06:
                 self.debug.append(("leg", e))
                 continue  # a leg stump at the cut
@@ -217,7 +247,9 @@ class HandTracker:
                                    for lp in limb_points) < 0.07:
                 self.debug.append(("on_limb", e))
                 continue  # on the way to a hand already found (an elbow)
-            cand_hand = self._hand_from_tip(frame, graph, e, pts_raw, keep, True, hand_len, depth_s)
+            cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len)
+            if cand_hand is not None:
+                cand_hand.d_head = float(d_head[e])  # type: ignore[attr-defined]
             self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
                                float(d_head[e]), getattr(self, "_why", "")))
             if cand_hand is not None:
@@ -225,35 +257,49 @@ class HandTracker:
                 limb_points.append(graph.points[path])
                 cand_hand.route = sample_route(graph.points, path, 6)
                 candidates.append(cand_hand)
-        # near blobs cut off from the body (a hand before the torso)
-        body_depth = np.median(graph.points[body, 2])
-        for c in range(ncomp):
-            if c == body_c or sizes[c] < 4:
-                continue
-            nodes = np.nonzero(comp == c)[0]
-            p = graph.points[nodes]
-            if np.median(p[:, 2]) > body_depth - 0.05 or np.linalg.norm(p.mean(0) - head_p) > 1.0:
-                self.debug.append(("blob_far", int(sizes[c]), float(np.median(p[:, 2]) - body_depth)))
-                continue
-            tip = int(nodes[np.argmin(p[:, 2])])  # an arm raised toward the camera: hand nearest
-            cand_hand = self._hand_from_tip(frame, graph, tip, pts_raw, comp == c, False, hand_len,
-                                            depth_s)
-            self.debug.append(("blob_hand" if cand_hand is not None else "blob_not_hand",
-                               int(sizes[c]), getattr(self, "_why", "")))
-            if cand_hand is None:
-                continue
-            # the arm's branch in the body now ends where the blob cut it off: drop that stub
-            # (its pixels touch the blob's in the image)
-            blob_px = np.zeros(frame.depth.shape, bool)
-            blob_px[graph.rows[nodes], graph.cols[nodes]] = True
-            blob_px = cv2.dilate(blob_px.astype(np.uint8), np.ones((3 * stride + 1,) * 2, np.uint8)) > 0
-            candidates = [h for h in candidates
-                          if np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.25
-                          and not np.any(blob_px[h.pixels])]
-            cand_hand.priority = 1  # type: ignore[attr-defined]
-            cand_hand.route = sample_route(
-                np.vstack([head_p, cand_hand.p_camera]), np.array([1, 0]))
-            candidates.append(cand_hand)
+        # parts well in front of the torso (an arm reaching toward the camera, a hand before
+        # the chest): the geodesic route to them is cut or too short, so look for them by
+        # depth: connected regions nearer than the torso by `near_margin_m`, hand at the
+        # nearest point. Also blobs cut off from the body entirely.
+        torso_sel = body & (np.abs(lat - lat_mid) < 0.12) & (h_nodes < top - 0.30) \
+            & (h_nodes > top - 0.65)
+        torso_depth = float(np.median(graph.points[torso_sel if np.any(torso_sel) else body, 2]))
+        near_nodes = (graph.points[:, 2] < torso_depth - cfg.near_margin_m) & keep
+        near_nodes &= np.linalg.norm(graph.points - head_p, axis=1) < 1.1
+        if np.any(near_nodes):
+            sub = graph.matrix[near_nodes][:, near_nodes]
+            from scipy.sparse.csgraph import connected_components as _cc
+
+            n_near, lab_near = _cc(sub, directed=False)
+            idx_near = np.nonzero(near_nodes)[0]
+            for c in range(n_near):
+                nodes = idx_near[lab_near == c]
+                if len(nodes) < 4:
+                    continue
+                near_px = np.zeros(frame.depth.shape, np.uint8)
+                near_px[graph.rows[nodes], graph.cols[nodes]] = 1
+                near_px = cv2.dilate(near_px, np.ones((3 * stride + 1,) * 2, np.uint8)) > 0
+                tip = int(nodes[np.argmin(graph.points[nodes, 2])])
+                overlapping = [h for h in candidates if np.any(near_px[h.pixels])]
+                if np.isfinite(d_head[tip]) and any(
+                        getattr(h, "d_head", -np.inf) >= d_head[tip] - 0.05 for h in overlapping):
+                    continue  # a branch runs on beyond this part: its end is the hand
+                region = np.zeros(graph.n, bool)
+                region[nodes] = True
+                cand_hand = self._hand_from_tip(frame, graph, tip, raw, region, False,
+                                                hand_len, need_elongated=False)
+                self.debug.append(("near_hand" if cand_hand is not None else "near_not_hand",
+                                   len(nodes), getattr(self, "_why", "")))
+                if cand_hand is None:
+                    continue
+                # branch candidates ending next to a part cut off before them are its stubs
+                candidates = [h for h in candidates
+                              if np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.10
+                              and not np.any(near_px[h.pixels])]
+                cand_hand.priority = 1  # type: ignore[attr-defined]
+                cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
+                                               np.array([1, 0]))
+                candidates.append(cand_hand)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
         # blobs cut off before the body first, then by how far along the body they are
@@ -290,15 +336,17 @@ class HandTracker:
         right = np.cross(facing, up)
         return right / np.linalg.norm(right)
 
-    def _hand_from_tip(self, frame: DepthFrame, graph: BodyGraph, tip: int, pts: np.ndarray,
+    def _hand_from_tip(self, frame: DepthFrame, graph: BodyGraph, tip: int, raw: np.ndarray,
                        allowed: np.ndarray, connected: bool, hand_len: float = 0.19,
-                       depth_s: np.ndarray | None = None) -> Hand | None:
+                       need_elongated: bool = True) -> Hand | None:
         """The hand at the end of a branch: pixels from the tip up to the wrist."""
         cfg = self.config
-        d_tip = np.where(allowed, graph.distances(tip), np.inf)
+        self._why = ""
         reach = 0.28  # [m] along the branch: the hand and some forearm
+        d_tip = np.where(allowed, graph.distances(tip, limit=reach + 0.01), np.inf)
         near = np.nonzero(d_tip < reach)[0]
         if len(near) < 3:
+            self._why = "too few nodes"
             return None
         # only nodes near the branch's line (not torso parts within reach of the tip)
         tip_p = graph.points[tip]
@@ -310,11 +358,12 @@ class HandTracker:
             radial = np.linalg.norm(rel - np.outer(rel @ ax0, ax0), axis=1)
             near = near[radial < 0.13]
         if len(near) < 3:
+            self._why = "too few nodes near the branch line"
             return None
         # a hand ends an elongated limb; a corner of the torso is a flat patch
         q0 = graph.points[near] - graph.points[near].mean(0)
         ev0 = np.linalg.eigvalsh(q0.T @ q0 / len(near))
-        if ev0[2] < 2.0 * ev0[1]:
+        if need_elongated and ev0[2] < 1.56 * ev0[1]:  # sqrt ratio 1.25; torso corners 1.03-1.3
             self._why = f"not elongated ({np.sqrt(ev0[2] / max(ev0[1], 1e-12)):.2f})"
             return None
         s = graph.stride
@@ -328,15 +377,16 @@ class HandTracker:
         h, w = frame.depth.shape
         ok = (rr < h) & (cc < w)
         rr, cc, dd, zref = rr[ok], cc[ok], dd[ok], zref[ok]
-        z = frame.depth[rr, cc]
+        z = raw[rr, cc]
         tol = 0.04 + 3.0 * cfg.noise_sigma_1m * zref ** 2
         ok = np.isfinite(z) & (z > 0) & (np.abs(z - zref) < tol)
         rr, cc, dd, z = rr[ok], cc[ok], dd[ok], z[ok]
         if len(z) < 5:
+            self._why = "too few pixels"
             return None
         k = frame.intrinsics
         px_area = (z / k.fx) * (z / k.fy)
-        p = pts[rr, cc]
+        p = self._rays[rr, cc] * z[:, None]
         # the branch axis: principal direction of hand + forearm, pointing to the forearm
         w_ = px_area / px_area.sum()
         mean = w_ @ p
@@ -350,21 +400,26 @@ class HandTracker:
             axis = -axis
         along = (p - tip_p) @ axis
         along -= along.min()  # from the most distal point of the hand, not the geodesic tip
-        # width profile: metric area per cm along the axis; the wrist is the narrowest
-        # section after the widest part of the hand; none (edge-on hand): one hand length
+        # width profile: metric area per cm along the axis; the wrist is where the sections
+        # stay clearly narrower (< 70 %) than the widest before; none (edge-on): one hand length
         nb = int(reach / 0.01)
         bins = np.clip((along / 0.01).astype(int), 0, nb - 1)
         prof = np.convolve(np.bincount(bins, weights=px_area, minlength=nb), np.ones(3) / 3, "same")
-        # a fist's wrist is ~0.6 hand lengths behind its front, an open hand's one length
-        lo, hi = int(0.5 * hand_len / 0.01), min(int(1.15 * hand_len / 0.01) + 1, nb)
-        i_min = lo + int(np.argmin(prof[lo:hi]))
-        peak = prof[:i_min].max() if i_min > 0 else 0.0
-        wrist = i_min if prof[i_min] < 0.75 * peak else int(round(hand_len / 0.01))
-        self._last_profile = (prof, lo, hi, i_min, wrist)
+        # a fist's wrist is ~0.45 hand lengths behind its front, an open hand's one length
+        lo, hi = int(0.3 * hand_len / 0.01), min(int(1.15 * hand_len / 0.01) + 1, nb)
+        run_max = np.maximum.accumulate(prof)
+        drop = np.nonzero(prof[lo:hi] < 0.7 * run_max[lo - 1:hi - 1])[0] if hi > lo else []
+        if len(drop):
+            # the start of the last run of narrow sections: the wrist (the forearm follows;
+            # an earlier short dip is a gap between fingers)
+            breaks = np.nonzero(np.diff(drop) > 1)[0]
+            wrist = lo + int(drop[breaks[-1] + 1] if len(breaks) else drop[0])
+        else:
+            wrist = int(round(hand_len / 0.01))
         sel = bins <= wrist
         rr, cc, p, px_area = rr[sel], cc[sel], p[sel], px_area[sel]
-        on_border = (rr.min() <= 1) | (cc.min() <= 1) | (rr.max() >= h - 2) | (cc.max() >= w - 2)
-        if on_border and np.count_nonzero((rr <= 1) | (cc <= 1) | (rr >= h - 2) | (cc >= w - 2)) > 2:
+        edge = (rr <= 2) | (cc <= 2) | (rr >= h - 3) | (cc >= w - 3)
+        if np.count_nonzero(edge) > max(2, 0.04 * len(rr)):
             self._why = "cut by the image border"
             return None
         area = float(px_area.sum())

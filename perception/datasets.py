@@ -1,0 +1,58 @@
+"""Synthetic data through the live pipeline: tracked hand crops with their true posture.
+
+Crops come from what the tracker segments in rendered, noisy frames (not from
+the renderer's masks), so a classifier trained on them sees what it will see
+live. Operators are numbered; train and test use disjoint numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.human import Anthropometry, Operator
+from perception.noise import TofNoise
+from perception.poses import sample_front
+from perception.posture import hand_crop
+from perception.scene import SceneConfig, SceneRenderer
+from perception.tracker import HandTracker
+
+
+@dataclass(frozen=True)
+class CropSample:
+    """One tracked hand crop."""
+
+    depth: np.ndarray
+    amplitude: np.ndarray
+    posture: str
+    operator: int
+
+
+def operator(index: int) -> Operator:
+    """Operator number `index` (the same body for the same number)."""
+    return Operator(Anthropometry.random(np.random.default_rng(10_000 + index)))
+
+
+def tracked_crops(operators: list[int], frames_per_operator: int, resolution: str = "224x171",
+                  noise: TofNoise | None = None, seed: int = 0,
+                  distance: tuple[float, float] = (1.2, 2.5)) -> Iterator[CropSample]:
+    """Crops of the hands the tracker finds and matches (within 6 cm) to a true hand."""
+    noise = TofNoise() if noise is None else noise
+    for op_i in operators:
+        op = operator(op_i)
+        rng = np.random.default_rng(seed * 1_000_003 + op_i)
+        for _ in range(frames_per_operator):
+            s = sample_front(rng, resolution, op, distance)
+            rf = SceneRenderer(s.camera, SceneConfig(noise=noise)).render(op, s.pose, rng=rng)
+            res = HandTracker().update(rf.frame)
+            for hand in res.hands.values():
+                if not hand.detected:
+                    continue
+                p = rf.frame.to_world(hand.p_camera)
+                best = min(rf.hands.values(), key=lambda t: np.linalg.norm(t.centre - p))
+                if np.linalg.norm(best.centre - p) > 0.06:
+                    continue
+                yield CropSample(hand_crop(rf.frame.depth, *hand.pixels),
+                                 hand_crop(rf.frame.amplitude, *hand.pixels), best.posture, op_i)

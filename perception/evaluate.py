@@ -1,0 +1,213 @@
+"""`gesturearm eval perception`: tracking and posture on held-out synthetic operators.
+
+Posture classifiers (the seed's SIFT-BoW-SVM and ours) are trained on crops
+the tracker produced for training operators (numbers 0..n_train-1) over every
+resolution and noise level; every run then renders operators never used for
+training (numbers from 1000 on). A hand counts for the detection rate when it
+lies wholly in the image and does not touch the torso (8 cm); hands closer to
+the torso are reported apart (the geodesic method's weak spot).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from perception.datasets import operator, tracked_crops
+from perception.noise import TofNoise
+from perception.pipeline import Perception
+from perception.poses import sample_front, torso_distance
+from perception.posture import PostureClassifier, hand_crop
+from perception.scene import RESOLUTIONS, SceneConfig, SceneRenderer
+
+NOISES_MM = (0.0, 5.0, 10.0)
+
+
+@dataclass
+class EvalConfig:
+    """Sizes of the evaluation."""
+
+    frames_per_run: int = 150
+    train_operators: int = 16
+    train_frames_per_operator: int = 24
+    test_operator_start: int = 1000
+    test_operators: int = 30
+    resolutions: tuple[str, ...] = tuple(RESOLUTIONS)
+    noises_mm: tuple[float, ...] = NOISES_MM
+    seed: int = 0
+
+    @classmethod
+    def quick(cls) -> EvalConfig:
+        return cls(frames_per_run=12, train_operators=4, train_frames_per_operator=12,
+                   test_operators=4, resolutions=("224x171",), noises_mm=(5.0,))
+
+
+def _noise(mm: float) -> TofNoise:
+    return TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
+
+
+def train_posture(cfg: EvalConfig, progress=None) -> dict[str, PostureClassifier]:
+    """Both classifiers, trained on the same tracked crops of the training operators."""
+    crops = []
+    ops = list(range(cfg.train_operators))
+    for res in cfg.resolutions:
+        for mm in cfg.noises_mm:
+            crops += list(tracked_crops(ops, cfg.train_frames_per_operator, res, _noise(mm),
+                                        seed=cfg.seed))
+            if progress:
+                progress(f"training crops {res} {mm:g} mm: {len(crops)}")
+    labels = [c.posture for c in crops]
+    sift = PostureClassifier("sift_bow_svm").fit([c.amplitude for c in crops], labels)
+    ours = PostureClassifier("shape_svm").fit([c.depth for c in crops], labels)
+    return {"sift_bow_svm": sift, "ours": ours}
+
+
+def _angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    c = (np.trace(Ra.T @ Rb) - 1) / 2
+    return float(np.degrees(np.arccos(np.clip(c, -1, 1))))
+
+
+def _pct(values: list[float], qs=(50, 95)) -> dict[str, float | None]:
+    if not values:
+        return {f"p{q}": None for q in qs}
+    return {f"p{q}": round(float(np.percentile(values, q)), 2) for q in qs}
+
+
+def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
+            classifiers: dict[str, PostureClassifier], examples: list | None = None) -> dict:
+    """One (resolution, noise) run over fresh held-out operators."""
+    rng = np.random.default_rng(cfg.seed * 7919 + int(noise_mm * 10) + len(resolution))
+    ours = Perception(classifiers["ours"])
+    visible = found = near_torso = near_torso_found = 0
+    side_ok = side_n = 0
+    centre, centre_15, orient, forearm = [], [], [], []
+    posture_hits = {m: {"palm": [0, 0], "fist": [0, 0]} for m in classifiers}
+    stage: dict[str, list[float]] = {}
+    for i in range(cfg.frames_per_run):
+        op_i = cfg.test_operator_start + i % cfg.test_operators
+        op = operator(op_i)
+        s = sample_front(rng, resolution, op)
+        rf = SceneRenderer(s.camera, SceneConfig(noise=_noise(noise_mm))).render(op, s.pose, rng=rng)
+        ours.tracker.reset()
+        res = ours.process(rf.frame)
+        for k, v in res.stage_ms.items():
+            stage.setdefault(k, []).append(v)
+        dist = float(np.linalg.norm(s.pose.position[:2] - s.camera.T_world_camera[:2, 3]))
+        detected = [h for h in res.hands.values() if h.detected]
+        eye = s.camera.T_world_camera[:3, 3]
+        for side, gt in rf.hands.items():
+            if not rf.in_view(side):
+                continue
+            touching = torso_distance(op, s.pose, gt.centre) < 0.08
+            match = None
+            if detected:
+                d = [np.linalg.norm(h.p_world - gt.centre) for h in detected]
+                j = int(np.argmin(d))
+                if d[j] < 0.10:
+                    match = detected[j]
+            if touching:
+                near_torso += 1
+                near_torso_found += match is not None
+                continue
+            visible += 1
+            if match is None:
+                continue
+            found += 1
+            side_n += 1
+            side_ok += match.side == side
+            err = float(np.linalg.norm(match.p_world - gt.centre) * 1e3)
+            centre.append(err)
+            if 1.3 <= dist <= 1.7:
+                centre_15.append(err)
+            Rg = gt.rotation.copy()
+            if Rg[:, 2] @ (eye - gt.centre) < 0:  # the visible side: normal toward the camera
+                Rg[:, 1:] *= -1
+            forearm.append(float(np.degrees(np.arccos(np.clip(Rg[:, 0] @ match.R_world[:, 0], -1, 1)))))
+            if gt.posture == "palm":
+                orient.append(_angle_deg(match.R_world, Rg))
+            for name, clf in classifiers.items():
+                src = rf.frame.amplitude if clf.method == "sift_bow_svm" else rf.frame.depth
+                label, _ = clf.predict(hand_crop(src, *match.pixels))
+                posture_hits[name][gt.posture][0] += label == gt.posture
+                posture_hits[name][gt.posture][1] += 1
+            if examples is not None and len(examples) < 6 and i % 5 == 0:
+                examples.append((rf, res))
+    total = stage.get("total", [0.0])
+    return {
+        "resolution": resolution, "noise_mm": noise_mm, "frames": cfg.frames_per_run,
+        "hands_in_view": visible,
+        "detection_rate": round(found / visible, 4) if visible else None,
+        "hands_touching_torso": near_torso,
+        "detection_rate_touching_torso": round(near_torso_found / near_torso, 4) if near_torso else None,
+        "side_correct": round(side_ok / side_n, 4) if side_n else None,
+        "centre_err_mm": _pct(centre),
+        "centre_err_mm_1_3_to_1_7_m": _pct(centre_15),
+        "orientation_err_deg": _pct(orient),
+        "forearm_dir_err_deg": _pct(forearm),
+        "posture": {name: {k: (round(v[0] / v[1], 4) if v[1] else None) for k, v in hits.items()}
+                    for name, hits in posture_hits.items()},
+        "posture_n": {k: v[1] for k, v in posture_hits["ours"].items()},
+        "ms_per_frame": {"p50": round(float(np.median(total)), 3),
+                         "p99": round(float(np.percentile(total, 99)), 3),
+                         "stages_p50": {k: round(float(np.median(v)), 3) for k, v in stage.items()}},
+    }
+
+
+def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> dict:
+    """All runs; returns the JSON-ready result."""
+    t0 = time.time()
+    classifiers = train_posture(cfg, progress)
+    sift_ms = _classifier_ms(classifiers["sift_bow_svm"], cfg)
+    ours_ms = _classifier_ms(classifiers["ours"], cfg)
+    runs, examples = [], []
+    for res in cfg.resolutions:
+        for mm in cfg.noises_mm:
+            runs.append(run_one(res, mm, cfg, classifiers, examples if not examples else None
+                                if len(examples) >= 6 else examples))
+            if progress:
+                r = runs[-1]
+                progress(f"{res} {mm:g} mm: detection {r['detection_rate']}, centre "
+                         f"{r['centre_err_mm']}, {r['ms_per_frame']['p50']} ms")
+    out = {"runs": runs, "config": cfg.__dict__ | {"resolutions": list(cfg.resolutions),
+                                                   "noises_mm": list(cfg.noises_mm)},
+           "posture_ms_per_crop": {"sift_bow_svm": sift_ms, "ours": ours_ms},
+           "posture_training": {k: v.meta for k, v in classifiers.items()},
+           "wall_s": round(time.time() - t0, 1)}
+    if out_dir is not None and examples:
+        from perception.draw import example_grid
+
+        out_dir.mkdir(parents=True, exist_ok=True)
+        example_grid(examples, out_dir / "perception_examples.png")
+        out["examples_png"] = str(out_dir / "perception_examples.png")
+    return out
+
+
+def _classifier_ms(clf: PostureClassifier, cfg: EvalConfig) -> float:
+    crops = list(tracked_crops([cfg.test_operator_start], 6, cfg.resolutions[0], seed=cfg.seed + 1))
+    if not crops:
+        return float("nan")
+    src = [c.amplitude if clf.method == "sift_bow_svm" else c.depth for c in crops]
+    t = time.perf_counter()
+    for c in src:
+        clf.predict(c)
+    return round((time.perf_counter() - t) / len(src) * 1e3, 3)
+
+
+def markdown(res: dict) -> str:
+    """A short table of the runs."""
+    lines = ["| resolution | noise [mm] | detection | centre p50 / p95 [mm] | orientation p50 [deg] "
+             "| palm / fist: SIFT-BoW-SVM | palm / fist: ours | ms p50 / p99 |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in res["runs"]:
+        p = r["posture"]
+        lines.append(
+            f"| {r['resolution']} | {r['noise_mm']:g} | {r['detection_rate']} "
+            f"| {r['centre_err_mm']['p50']} / {r['centre_err_mm']['p95']} "
+            f"| {r['orientation_err_deg']['p50']} "
+            f"| {p['sift_bow_svm']['palm']} / {p['sift_bow_svm']['fist']} "
+            f"| {p['ours']['palm']} / {p['ours']['fist']} "
+            f"| {r['ms_per_frame']['p50']} / {r['ms_per_frame']['p99']} |")
+    return "\n".join(lines) + "\n"

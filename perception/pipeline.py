@@ -1,0 +1,100 @@
+"""The whole per-frame perception: track the hands, classify their posture, publishable output.
+
+`Perception.process(frame)` returns a `FrameResult` with the two hands (world
+frame), each with centre, orientation, posture and confidences, the head->hand
+routes (the assembly seed's 36-number feature) and the time of every stage.
+`to_hand_states` turns it into bridge HandStates; `dump_line` into the JSON
+line of `gesturearm perception --dump`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bridge.messages import HandState
+from perception.frame import DepthFrame
+from perception.posture import PostureClassifier, hand_crop
+from perception.tracker import Hand, HandTracker, TrackerConfig, apply_surface_bias
+
+SIDES = ("left", "right")
+
+
+@dataclass
+class FrameResult:
+    """What one frame gave."""
+
+    stamp_ns: int
+    hands: dict[str, Hand]
+    head_world: np.ndarray | None
+    stage_ms: dict[str, float] = field(default_factory=dict)
+
+    def route_feature(self) -> np.ndarray:
+        """The 36-number feature: 6 points on each head->hand route (left, right), world frame,
+        as vectors from the head [m]; a hand not seen gives zeros."""
+        return np.concatenate([self.hands[s].route.ravel() if self.hands[s].detected
+                               else np.zeros(18) for s in SIDES])
+
+
+class Perception:
+    """Tracker + posture classifier; keeps the tracker's state between frames."""
+
+    def __init__(self, posture: PostureClassifier | None = None,
+                 config: TrackerConfig | None = None):
+        self.tracker = HandTracker(config)
+        self.posture = posture
+        self.seq = 0
+
+    def process(self, frame: DepthFrame) -> FrameResult:
+        """Track and classify one frame."""
+        t0 = time.perf_counter()
+        tr = self.tracker.update(frame)
+        t1 = time.perf_counter()
+        image = frame.depth
+        for hand in tr.hands.values():
+            if not hand.detected:
+                continue
+            if self.posture is not None:
+                src = frame.amplitude if (self.posture.method == "sift_bow_svm"
+                                          and frame.amplitude is not None) else image
+                label, conf = self.posture.predict(hand_crop(src, *hand.pixels))
+                hand.posture, hand.posture_confidence = label, conf
+            apply_surface_bias(hand, hand.posture, self.tracker.config.palm_bias_m)
+            hand.p_world = frame.to_world(hand.p_camera)
+        t2 = time.perf_counter()
+        ms = dict(tr.stage_ms)
+        ms["posture"] = (t2 - t1) * 1e3
+        ms["total"] = (t2 - t0) * 1e3
+        return FrameResult(frame.stamp_ns, tr.hands, tr.head_world, ms)
+
+    def to_hand_states(self, res: FrameResult, frame_id: str = "world") -> list[HandState]:
+        """One HandState per side (detected or not), stamped with the capture time."""
+        out = []
+        for side in SIDES:
+            self.seq += 1
+            h = res.hands[side]
+            if not h.detected:
+                out.append(HandState(res.stamp_ns, self.seq, side, False, frame_id=frame_id))
+                continue
+            out.append(HandState(
+                res.stamp_ns, self.seq, side, True, tuple(float(v) for v in h.p_world),
+                HandTracker.quat_xyzw(h.R_world), h.posture, float(h.posture_confidence),
+                float(h.confidence), frame_id))
+        return out
+
+
+def dump_line(index: int, res: FrameResult, frame: DepthFrame) -> dict:
+    """The `--dump` JSON line of one frame (camera frame: x right, y down, z forward)."""
+    hands = []
+    for side in SIDES:
+        h = res.hands[side]
+        entry = {"side": side, "detected": bool(h.detected)}
+        if h.detected:
+            entry.update(p_camera=[round(float(v), 5) for v in h.p_camera],
+                         p_world=[round(float(v), 5) for v in h.p_world],
+                         q_world=[round(v, 6) for v in HandTracker.quat_xyzw(h.R_world)],
+                         posture=h.posture, confidence=round(float(h.posture_confidence), 4))
+        hands.append(entry)
+    return {"frame": index, "stamp_ns": int(frame.stamp_ns), "hands": hands}
