@@ -25,7 +25,7 @@ class BodyGraph:
     rows: np.ndarray  # grid row of each node [px, full resolution]
     cols: np.ndarray  # grid column of each node
     points: np.ndarray  # (n, 3) camera-frame position of each node [m]
-    matrix: csr_matrix  # (n, n) upper-triangular edge weights [m]
+    matrix: csr_matrix  # (n, n) symmetric edge weights [m]
     node_of: np.ndarray  # (h_grid, w_grid) node index per grid cell (-1: none)
     stride: int
 
@@ -36,12 +36,12 @@ class BodyGraph:
     def distances(self, sources, return_predecessors: bool = False, limit: float = np.inf):
         """Geodesic distances [m] from one or several source nodes (min over them);
         nodes beyond `limit` are left at inf (much faster for a local search)."""
-        return dijkstra(self.matrix, directed=False, indices=sources, min_only=True,
+        return dijkstra(self.matrix, directed=True, indices=sources, min_only=True,
                         return_predecessors=return_predecessors, limit=limit)
 
     def components(self) -> tuple[int, np.ndarray]:
         """Connected components: count and label per node."""
-        return connected_components(self.matrix, directed=False)
+        return connected_components(self.matrix, directed=True, connection="weak")
 
 
 def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
@@ -72,7 +72,11 @@ def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
         dst.append(b[keep])
         w.append(np.maximum(dist[keep], 1e-6))  # 0 would mean "no edge" to csgraph
     src_a, dst_a, w_a = np.concatenate(src), np.concatenate(dst), np.concatenate(w)
-    m = csr_matrix((w_a, (src_a, dst_a)), shape=(n, n))
+    # both directions stored once here, so each Dijkstra runs directed (scipy would
+    # otherwise symmetrise the matrix on every call: most of a local search's cost)
+    m = csr_matrix((np.concatenate([w_a, w_a]), (np.concatenate([src_a, dst_a]),
+                                                  np.concatenate([dst_a, src_a]))), shape=(n, n))
+    m.sort_indices()
     return BodyGraph(r * stride, c * stride, pts, m, node_of, stride)
 
 

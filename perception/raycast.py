@@ -115,7 +115,7 @@ def _hit_sphere(d: np.ndarray, p: Sphere) -> tuple[np.ndarray, np.ndarray]:
     disc = b * b - dd * (p.c @ p.c - p.r * p.r)
     t = (b - np.sqrt(np.maximum(disc, 0))) / dd
     t[disc < 0] = np.inf
-    n = d * t[..., None] - p.c
+    n = d * np.where(np.isfinite(t), t, 0.0)[..., None] - p.c
     return t, n
 
 

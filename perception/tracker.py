@@ -27,7 +27,11 @@ import cv2
 import numpy as np
 
 from perception.frame import DepthFrame
+from scipy.sparse.csgraph import dijkstra
+
 from perception.geodesic import BodyGraph, build_graph, path_to, sample_route
+
+HAND_REACH_M = 0.28  # [m] searched along a branch from its tip: the hand and some forearm
 
 
 @dataclass
@@ -45,7 +49,7 @@ class TrackerConfig:
     head_band_m: float = 0.15  # the head lies within this lateral distance of the body middle
     leg_cut_fraction: float = 0.30  # drop points below this fraction of the head height
     min_hand_px_area_m2: float = 0.002  # hand blobs smaller than this are noise [m^2]
-    max_hand_px_area_m2: float = 0.03  # larger: a torso corner, not a hand [m^2]
+    max_hand_px_area_m2: float = 0.025  # larger: a torso corner, not a hand [m^2]
     facing_world: tuple[float, float, float] | None = None  # operator's facing; None: toward camera
     palm_bias_m: float = 0.012  # surface-to-centre offset of an open palm along the view ray
     assoc_max_m: float = 0.35  # previous-hand association radius
@@ -217,25 +221,22 @@ class HandTracker:
         d_head, pred, _ = graph.distances(head, return_predecessors=True)
         t3 = time.perf_counter()
         ms["dijkstra_head"] = (t3 - t2) * 1e3
-        # farthest-point extremities
-        d_all = d_head.copy()
-        extremities: list[int] = []
-        for _ in range(cfg.max_extremities):
-            finite = np.isfinite(d_all)
-            if not np.any(finite):
-                break
-            e = int(np.argmax(np.where(finite, d_all, -1)))
-            if d_all[e] < cfg.min_branch_m:
-                break
-            extremities.append(e)
-            d_e = graph.distances(e)
-            d_all = np.minimum(d_all, np.where(keep, d_e, np.inf))
+        # extremities: local maxima of the distance from the head (no neighbour farther),
+        # at least `min_branch_m` out, thinned so that none lies within 0.2 m (geodesic)
+        # of a farther one. Two Dijkstra calls in all, whatever the number of branches.
+        extremities = self._local_maxima(graph, d_head)
         t4 = time.perf_counter()
         ms["extremities"] = (t4 - t3) * 1e3
         candidates = []
         limb_points: list[np.ndarray] = []  # surface points along accepted hands' routes
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
         self.debug = []
+        # distances from every extremity at once (one Dijkstra call: scipy's per-call
+        # overhead is most of a local search's cost)
+        if extremities:
+            d_tips = np.atleast_2d(dijkstra(graph.matrix, directed=True, indices=extremities,
+                                            limit=HAND_REACH_M + 0.01))
+        ext_row = {e: i for i, e in enumerate(extremities)}
         for e in sorted(extremities, key=lambda n: -d_head[n]):
             if cut_h is not None and h_nodes[e] < 0.5 * top and abs(lat[e] - lat_mid) < 0.11 * top:
                 self.debug.append(("leg", e))
@@ -247,7 +248,8 @@ class HandTracker:
                                    for lp in limb_points) < 0.07:
                 self.debug.append(("on_limb", e))
                 continue  # on the way to a hand already found (an elbow)
-            cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len)
+            cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len,
+                                            d_tip=d_tips[ext_row[e]])
             if cand_hand is not None:
                 cand_hand.d_head = float(d_head[e])  # type: ignore[attr-defined]
             self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
@@ -322,6 +324,35 @@ class HandTracker:
         head_w = frame.to_world(head_p)
         return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
 
+    def _local_maxima(self, graph: BodyGraph, d: np.ndarray, nms_m: float = 0.2,
+                      max_candidates: int = 40) -> list[int]:
+        cfg = self.config
+        m = graph.matrix
+        finite = np.isfinite(d)
+        dv = np.where(finite, d, -1.0)
+        counts = np.diff(m.indptr)
+        nbr = dv[m.indices]
+        starts = m.indptr[:-1]
+        nbr_max = np.full(graph.n, -1.0)
+        has = counts > 0
+        if np.any(has):
+            nbr_max[has] = np.maximum.reduceat(nbr, starts[has])
+        cand = np.nonzero(finite & (dv >= nbr_max) & (dv >= cfg.min_branch_m))[0]
+        if len(cand) == 0:
+            return []
+        cand = cand[np.argsort(-dv[cand])][:max_candidates]
+        near = np.atleast_2d(dijkstra(m, directed=True, indices=cand, limit=nms_m))
+        taken: list[int] = []
+        suppressed = np.zeros(graph.n, bool)
+        for row, c in enumerate(cand):
+            if suppressed[c]:
+                continue
+            taken.append(int(c))
+            suppressed |= np.isfinite(near[row])
+            if len(taken) >= cfg.max_extremities:
+                break
+        return taken
+
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal)."""
         cfg = self.config
@@ -338,12 +369,15 @@ class HandTracker:
 
     def _hand_from_tip(self, frame: DepthFrame, graph: BodyGraph, tip: int, raw: np.ndarray,
                        allowed: np.ndarray, connected: bool, hand_len: float = 0.19,
-                       need_elongated: bool = True) -> Hand | None:
+                       need_elongated: bool = True, d_tip: np.ndarray | None = None
+                       ) -> Hand | None:
         """The hand at the end of a branch: pixels from the tip up to the wrist."""
         cfg = self.config
         self._why = ""
-        reach = 0.28  # [m] along the branch: the hand and some forearm
-        d_tip = np.where(allowed, graph.distances(tip, limit=reach + 0.01), np.inf)
+        reach = HAND_REACH_M
+        if d_tip is None:
+            d_tip = graph.distances(tip, limit=reach + 0.01)
+        d_tip = np.where(allowed, d_tip, np.inf)
         near = np.nonzero(d_tip < reach)[0]
         if len(near) < 3:
             self._why = "too few nodes"

@@ -76,6 +76,15 @@ def build_parser() -> argparse.ArgumentParser:
     from scenarios.cli_bridge import add_bridge_commands
 
     add_bridge_commands(sub)
+
+    from scenarios.cli_perception import add_export_command, add_perception_commands
+
+    ev = sub.add_parser("eval", help="evaluations on held-out data (JSON + markdown + PNG)")
+    ev_sub = ev.add_subparsers(dest="what", metavar="WHAT", required=True)
+    tr = sub.add_parser("train", help="train a model on a folder of labelled data")
+    tr_sub = tr.add_subparsers(dest="what", metavar="WHAT", required=True)
+    add_perception_commands(sub, ev_sub, tr_sub)
+    add_export_command(sub)
     return parser
 
 

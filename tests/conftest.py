@@ -24,3 +24,13 @@ def world():
     w = SimWorld()
     yield w
     w.close()
+
+
+@pytest.fixture(scope="session")
+def posture_model():
+    """A small shape_svm posture model trained on tracked synthetic crops (a few seconds)."""
+    from perception.datasets import tracked_crops
+    from perception.posture import PostureClassifier
+
+    crops = list(tracked_crops(list(range(5)), 16, "224x171", seed=11))
+    return PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])

@@ -1,0 +1,267 @@
+"""Perception subcommands: `perception`, `eval perception`, `train posture`, `eval posture`,
+`export posture-data`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from bridge.errors import GesturearmError
+from bridge.transport import add_transport_args, transport_from_args
+
+
+def _progress(it, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(it, desc=desc, unit="img", file=sys.stderr, leave=False)
+
+
+def _perception(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from perception.draw import draw_result
+    from perception.pipeline import Perception, dump_line
+    from perception.posture import PostureClassifier
+
+    frames = _frames(args)
+    posture = (PostureClassifier.load(Path(args.posture_model)) if args.posture_model else None)
+    if posture is None and not args.no_posture:
+        from perception.model_cache import default_posture_model
+
+        posture = default_posture_model()
+    per = Perception(posture)
+    node = None
+    if args.publish:
+        from bridge.transport import Node
+
+        node = Node("perception", transport_from_args(args))
+    dump = open(args.dump, "w") if args.dump else None  # noqa: SIM115 - closed below
+    writer = None
+    totals, detected, n = [], 0, 0
+    t_start = time.perf_counter()
+    try:
+        for i, frame in enumerate(frames):
+            if args.realtime:
+                due = t_start + i / args.fps
+                while (w := due - time.perf_counter()) > 0:
+                    time.sleep(w)
+                frame.stamp_ns = time.time_ns()
+            res = per.process(frame)
+            totals.append(res.stage_ms["total"])
+            n += 1
+            detected += any(h.detected for h in res.hands.values())
+            if node is not None:
+                for msg in per.to_hand_states(res, "world" if frame.frame_id != "camera" else "camera"):
+                    node.publish(node.keys.hand(msg.side), msg)
+            if dump is not None:
+                dump.write(json.dumps(dump_line(i, res, frame)) + "\n")
+            if args.video:
+                import cv2
+
+                img = draw_result(frame, res, 2)
+                if writer is None:
+                    Path(args.video).parent.mkdir(parents=True, exist_ok=True)
+                    writer = cv2.VideoWriter(str(args.video), cv2.VideoWriter_fourcc(*"mp4v"),
+                                             args.fps, (img.shape[1], img.shape[0]))
+                writer.write(img)
+    finally:
+        if dump is not None:
+            dump.close()
+        if writer is not None:
+            writer.release()
+        if node is not None:
+            node.close()
+    skipped = getattr(frames, "skipped", 0)
+    summary = {"frames": n, "frames_with_a_hand": detected, "skipped_frames": skipped,
+               "ms_per_frame": {"p50": round(float(np.median(totals)), 2) if totals else None,
+                                "p99": round(float(np.percentile(totals, 99)), 2) if totals else None}}
+    if skipped:
+        summary["errors"] = frames.errors[:5]
+    print(json.dumps(summary))
+    return 0
+
+
+def _frames(args: argparse.Namespace):
+    kind, _, arg = args.source.partition(":")
+    if kind == "recorded":
+        from perception.sources import SR305_CAMERA, RecordedSource
+
+        path = Path(arg)
+        cam = None
+        if args.sr305 or (path.is_dir() and not (path / "camera.json").exists()
+                          and "sr305" in str(path)):
+            cam = SR305_CAMERA
+        src = RecordedSource(path, camera=cam, fps=args.fps)
+        if args.frames:
+            src.files = src.files[: args.frames]
+        return src
+    if kind == "synthetic" and arg in ("teleop", ""):
+        return _synthetic_teleop(args)
+    raise GesturearmError(f"--source must be synthetic:teleop or recorded:DIR, got {args.source!r}")
+
+
+class _Synthetic:
+    def __init__(self, args):
+        import numpy as np
+
+        from perception.noise import TofNoise
+        from perception.scene import Camera, SceneConfig, SceneRenderer
+        from perception.scripts import OPERATOR_X, default_operator, teleop_pose
+
+        self.cam = Camera.front(args.resolution, operator_x=OPERATOR_X)
+        noise = TofNoise(sigma_1m=args.noise_mm / 1000) if args.noise_mm else TofNoise.clean()
+        self.renderer = SceneRenderer(self.cam, SceneConfig(noise=noise))
+        self.op = default_operator()
+        self.n = args.frames or 300
+        self.fps = args.fps
+        self.rng = np.random.default_rng(args.seed)
+        self.teleop_pose = teleop_pose
+        self.skipped, self.errors = 0, []
+
+    def __iter__(self):
+        for i in range(self.n):
+            t = i / self.fps
+            sf = self.teleop_pose(t, self.op, self.cam)
+            rf = self.renderer.render(self.op, sf.pose, round(t * 1e9), self.rng)
+            yield rf.frame
+
+
+def _synthetic_teleop(args):
+    return _Synthetic(args)
+
+
+def _eval_perception(args: argparse.Namespace) -> int:
+    from perception.evaluate import EvalConfig, evaluate, markdown
+    from scenarios.report import write_results
+
+    cfg = EvalConfig.quick() if args.quick else EvalConfig()
+    if args.frames:
+        cfg.frames_per_run = args.frames
+    out_dir = Path(args.json).parent
+    res = evaluate(cfg, out_dir, progress=lambda m: print(m, file=sys.stderr))
+    write_results(Path(args.json), res, markdown(res))
+    print(markdown(res))
+    print(f"wrote {args.json}, {Path(args.json).with_suffix('.md')}"
+          + (f" and {res['examples_png']}" if "examples_png" in res else ""))
+    return 0
+
+
+def _train_posture(args: argparse.Namespace) -> int:
+    from perception.folders import load_posture_folder
+    from perception.posture import PostureClassifier
+
+    crops, labels, skipped = load_posture_folder(Path(args.data))
+    for msg in skipped:
+        print(f"skipped {msg}", file=sys.stderr)
+    clf = PostureClassifier(args.method, C=args.C, vocabulary_size=args.words)
+    clf.fit(crops, labels, progress=lambda it: _progress(it, "features"))
+    clf.meta.update(data=str(args.data), skipped=len(skipped))
+    clf.save(Path(args.out))
+    print(json.dumps({"model": args.out, "method": args.method, **clf.meta}))
+    return 0
+
+
+def _eval_posture(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from perception.folders import load_posture_folder
+    from perception.posture import CLASSES, PostureClassifier
+
+    clf = PostureClassifier.load(Path(args.model))
+    crops, labels, skipped = load_posture_folder(Path(args.data))
+    pred = np.array(clf.predict_many(crops))
+    y = np.array(labels)
+    res = {"accuracy": round(float((pred == y).mean()), 4),
+           "per_class": {c: (round(float((pred[y == c] == c).mean()), 4) if np.any(y == c) else None)
+                         for c in CLASSES},
+           "n": {c: int((y == c).sum()) for c in CLASSES}, "skipped_files": len(skipped),
+           "model": str(args.model), "method": clf.method}
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(res, indent=2))
+    print(json.dumps(res))
+    return 0
+
+
+def _export_posture(args: argparse.Namespace) -> int:
+    from perception.datasets import tracked_crops
+    from perception.folders import write_posture_folder
+
+    ops = list(range(args.first_operator, args.first_operator + args.operators))
+    samples = _progress(tracked_crops(ops, args.frames, args.resolution, seed=args.seed), "crops")
+    counts = write_posture_folder(Path(args.out), samples, args.kind)
+    print(json.dumps({"out": args.out, "written": counts, "operators": ops}))
+    return 0
+
+
+def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub) -> None:
+    """Register the perception subcommands."""
+    p = sub.add_parser("perception", help="the perception node: depth frames in, hands out",
+                       description="Tracks both hands in each depth frame (geodesic extremities "
+                       "from the head), classifies palm/fist, and optionally publishes HandStates "
+                       "over Zenoh (--publish), writes a video (--video) and one JSON line per "
+                       "frame (--dump). Recorded folders hold 16-bit PNGs and a camera.json "
+                       "{fx, fy, cx, cy, depth_unit_m[, T_world_camera]}.")
+    p.add_argument("--source", default="synthetic:teleop",
+                   help="synthetic:teleop (default) or recorded:DIR (PNG16 folder or .npz)")
+    p.add_argument("--frames", type=int, default=0, help="stop after N frames (0: all / 300)")
+    p.add_argument("--fps", type=float, default=30.0, help="camera rate (default: 30)")
+    p.add_argument("--resolution", default="224x171", choices=["224x171", "320x240", "640x480"])
+    p.add_argument("--noise-mm", type=float, default=5.0, help="synthetic ToF noise at 1 m")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sr305", action="store_true", help="use the SR305 intrinsics (shared data)")
+    p.add_argument("--posture-model", default=None, help="a model from `train posture`")
+    p.add_argument("--no-posture", action="store_true", help="skip palm/fist (posture unknown)")
+    p.add_argument("--video", default=None, help="write an MP4 of the tracked hands")
+    p.add_argument("--dump", default=None, help="write one JSON line per frame")
+    p.add_argument("--publish", action="store_true", help="publish HandStates over Zenoh")
+    p.add_argument("--realtime", action="store_true", help="pace frames at --fps, wall-clock stamps")
+    add_transport_args(p)
+    p.set_defaults(func=_perception)
+
+    e = eval_sub.add_parser("perception", help="tracking and posture on held-out synthetic operators",
+                            description="Runs (resolution x noise 0/5/10 mm) of random front-view "
+                            "scenes with operators never used for training: detection rate, centre "
+                            "and orientation error, palm/fist accuracy of the seed's SIFT-BoW-SVM "
+                            "and ours, ms per frame. Writes JSON, a markdown table and a PNG.")
+    e.add_argument("--json", required=True, help="output JSON (a .md and a PNG are written beside)")
+    e.add_argument("--quick", action="store_true", help="a small smoke run")
+    e.add_argument("--frames", type=int, default=0, help="frames per run (default: 150)")
+    e.set_defaults(func=_eval_perception)
+
+    e = eval_sub.add_parser("posture", help="accuracy of a posture model on a folder",
+                            description="DIR holds palm/ and fist/ subfolders of images.")
+    e.add_argument("--model", required=True)
+    e.add_argument("--data", required=True)
+    e.add_argument("--json", required=True)
+    e.set_defaults(func=_eval_posture)
+
+    t = train_sub.add_parser("posture", help="train palm/fist on a folder of images",
+                             description="DIR holds palm/ and fist/ subfolders of image files "
+                             "(PNG/JPEG, 8- or 16-bit; greyscale or depth crops of any size). "
+                             "The model is saved with its method, classes and format version.")
+    t.add_argument("--data", required=True)
+    t.add_argument("--out", required=True)
+    t.add_argument("--method", default="shape_svm", choices=["shape_svm", "sift_bow_svm"])
+    t.add_argument("--C", type=float, default=1000.0, help="SVM C (default: 1000, as the seed)")
+    t.add_argument("--words", type=int, default=50, help="SIFT vocabulary size")
+    t.set_defaults(func=_train_posture)
+
+
+def add_export_command(sub: argparse._SubParsersAction) -> None:
+    """`gesturearm export posture-data`."""
+    x = sub.add_parser("export", help="write synthetic datasets in the folder formats")
+    xs = x.add_subparsers(dest="what", metavar="WHAT", required=True)
+    p = xs.add_parser("posture-data", help="tracked synthetic hand crops as palm/ fist/ PNGs",
+                      description="Renders random operators, tracks their hands and writes the "
+                      "crops the tracker produced (16-bit PNG: depth in mm, or amplitude).")
+    p.add_argument("--out", required=True)
+    p.add_argument("--operators", type=int, default=6)
+    p.add_argument("--first-operator", type=int, default=0)
+    p.add_argument("--frames", type=int, default=30, help="frames per operator")
+    p.add_argument("--resolution", default="224x171", choices=["224x171", "320x240", "640x480"])
+    p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_export_posture)
