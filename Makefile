@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/gesturearm robot-demo --out out/robot-demo
+	$(BIN)/gesturearm teleop --out out/teleop
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -87,6 +87,8 @@ class Controller:
         self.status_counts: Counter[Status] = Counter()
         self._manip_prev = np.inf
         self._move_goal: np.ndarray | None = None
+        self._target_from: pin.SE3 | None = None
+        self._target_period_ns = 0
 
     # -- inputs ----------------------------------------------------------------------------
     def set_target(self, p_world, quat_xyzw, stamp_ns: int) -> None:
@@ -110,6 +112,15 @@ class Controller:
             self.dq_ref = self.traj.velocity[:7]
             self.ddq_ref = self.traj.acceleration[:7]
             self._manip_prev = np.inf
+        if self.mode is Mode.SERVO and self.target is not None and stamp_ns > self.target_stamp_ns:
+            # a stream: move from where the interpolation is now to the new target over
+            # the stream's period (a 30 Hz camera gives a step every 33 ms; stepping the
+            # reference makes Ruckig's velocity feed-forward ring)
+            self._target_from = self._interpolated(stamp_ns)
+            self._target_period_ns = int(np.clip(stamp_ns - self.target_stamp_ns, 1_000_000,
+                                                 100_000_000))
+        else:
+            self._target_from, self._target_period_ns = target, 0
         self.target, self.target_stamp_ns, self.mode = target, int(stamp_ns), Mode.SERVO
 
     def set_gripper(self, finger_m: float) -> None:
@@ -178,9 +189,21 @@ class Controller:
         pos[7] = self.finger_target
         return self.traj.update(pos)
 
+    def _interpolated(self, now_ns: int) -> pin.SE3:
+        """The target between the previous and the newest stream sample (first-order hold)."""
+        if self._target_period_ns <= 0 or self._target_from is None:
+            return self.target
+        a = (now_ns - self.target_stamp_ns) / self._target_period_ns
+        if a >= 1.0:
+            return self.target
+        a = max(a, 0.0)
+        f, t = self._target_from, self.target
+        rot = f.rotation @ pin.exp3(a * pin.log3(f.rotation.T @ t.rotation))
+        return pin.SE3(rot, f.translation + a * (t.translation - f.translation))
+
     def _servo(self, now_ns: int) -> Status:
         cfg = self.config
-        target = self.target
+        target = self._interpolated(now_ns) if self.target is not None else None
         if target is None:
             self.hold()
             return Status.HOLD

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from bridge.inbox import Inbox
+from bridge.keys import Keys
 from bridge.messages import HandState, RobotCommand, RobotState
 from bridge.transport import Node, TransportConfig
 from robot.controller import Controller, ControllerConfig, Tick
@@ -82,6 +83,7 @@ class ControllerNode:
         self.seq = 0
         self.latency_ns: list[int] = []
         self.trajectory: list[np.ndarray] = []
+        self.ticks_log: list[tuple] = []  # (t_ns, dq, ddq, status code, engaged) per tick
         self.status_log: list[tuple[int, str, bool]] = []  # (t_ns, status, engaged) on change
         self._pending_stamp: int | None = None
         self._perception_stamp = 0
@@ -89,9 +91,11 @@ class ControllerNode:
         self._q_cmd = np.array(q0, dtype=float)  # newest commanded joint positions
         self.measure_latency = False  # set by run_realtime (stamps and clock are comparable)
         self.node = node
+        self.keys = node.keys if node is not None else Keys(transport.cell if transport else "default")
         self._own_node = False
         if node is None and connect:
             self.node = Node("controller", transport)
+            self.keys = self.node.keys
             self._own_node = True
         if self.node is not None:
             keys = self.node.keys
@@ -143,9 +147,9 @@ class ControllerNode:
             if item.command == "home":
                 self.controller.move_to(self.arm.fk(self.arm.q_home()))
         elif isinstance(item, AliveChange):
-            if not item.alive:
-                self.hand_inbox.reset_seq(self.node.keys.hand(self.config.teleop.side)
-                                          if self.node else "")
+            if not item.alive:  # a restarted perception node counts its seq from 1 again
+                for side in ("left", "right"):
+                    self.hand_inbox.reset_seq(self.keys.hand(side))
             self._apply(self.policy.on_perception_alive(item.alive), 0)
 
     def _apply(self, d: Decision, stamp_ns: int) -> None:
@@ -185,6 +189,8 @@ class ControllerNode:
             self.status_log.append((now_ns, status, self.policy.engaged))
         if self.config.record:
             self.trajectory.append(np.append(tick.q, tick.finger))
+            self.ticks_log.append((now_ns, tick.dq.copy(), tick.ddq.copy(), int(tick.status),
+                                   self.policy.engaged))
         if self.node is not None and self.ticks % self.config.state_period_ticks == 0:
             self._publish_state(now_ns, tick, status)
         self.ticks += 1

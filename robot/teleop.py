@@ -3,7 +3,8 @@
 Pure logic between validated HandStates and the controller (no I/O), so the
 rules are tested alone:
 
-- An open palm seen on `engage_frames` consecutive messages engages: the TCP
+- An open palm raised to at least `engage_min_z_m` (world height; a relaxed
+  hanging hand is open too) on `engage_frames` consecutive messages engages: the TCP
   then follows the hand's displacement since the engage instant, times
   `scale` (a clutch, like lifting a mouse); orientation stays as at engage
   unless `follow_orientation`.
@@ -14,7 +15,8 @@ rules are tested alone:
   perception node's liveliness token gone: disengage ("stale_input" /
   "perception_lost").
 After any disengage the counter of palms starts again from zero, so the arm
-resumes only on a fresh open palm, never on an old target.
+resumes only on a fresh open palm, never on an old target. While engaged, the
+hand centre passes a One Euro filter (robot/filters.py) against depth noise.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from bridge.messages import HandState
+from robot.filters import OneEuro
 
 
 @dataclass
@@ -40,6 +43,10 @@ class TeleopConfig:
     stale_timeout_s: float = 0.15
     follow_orientation: bool = False
     max_hand_step_m: float = 0.25  # a jump larger than this between frames disengages
+    filter_min_cutoff_hz: float = 1.5  # One Euro filter on the hand centre (0: off)
+    filter_beta: float = 8.0
+    engage_min_z_m: float = 1.0  # [m] world height the palm must be raised to (a relaxed,
+    # hanging hand is an open hand too, at ~0.8 m: it must not engage)
 
 
 class Decision(NamedTuple):
@@ -68,6 +75,8 @@ class TeleopPolicy:
         self._tcp0: pin.SE3 | None = None
         self._last_centre: np.ndarray | None = None
         self.engage_count = 0
+        c = self.config
+        self._filter = OneEuro(c.filter_min_cutoff_hz, c.filter_beta) if c.filter_min_cutoff_hz > 0 else None
 
     def _disengage(self, reason: str) -> Decision:
         was = self.engaged
@@ -91,14 +100,18 @@ class TeleopPolicy:
             if np.linalg.norm(centre - self._last_centre) > cfg.max_hand_step_m:
                 return self._disengage("hand_jump")
             self._last_centre = centre
-            return Decision("target", self._target(centre, msg.orientation))
-        if confident and msg.posture == "palm":
+            smooth = self._filter(centre, msg.stamp_ns) if self._filter else centre
+            return Decision("target", self._target(smooth, msg.orientation))
+        if confident and msg.posture == "palm" and centre[2] >= cfg.engage_min_z_m:
             self._palms += 1
             if self._palms >= cfg.engage_frames:
                 self.engaged, self.reason = True, "engaged"
                 self.engage_count += 1
                 self._hand0, self._tcp0, self._last_centre = centre, tcp_now, centre
                 self._rot_hand0 = _rot(msg.orientation)
+                if self._filter:
+                    self._filter.reset()
+                    self._filter(centre, msg.stamp_ns)
                 return Decision("target", self._target(centre, msg.orientation))
         else:
             self._palms = 0

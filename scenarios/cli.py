@@ -77,7 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_bridge_commands(sub)
 
-    from scenarios.cli_perception import add_export_command, add_perception_commands
+    from scenarios.cli_perception import (
+        add_export_command,
+        add_perception_commands,
+        add_teleop_command,
+    )
 
     ev = sub.add_parser("eval", help="evaluations on held-out data (JSON + markdown + PNG)")
     ev_sub = ev.add_subparsers(dest="what", metavar="WHAT", required=True)
@@ -85,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr_sub = tr.add_subparsers(dest="what", metavar="WHAT", required=True)
     add_perception_commands(sub, ev_sub, tr_sub)
     add_export_command(sub)
+    add_teleop_command(sub)
     return parser
 
 

@@ -38,6 +38,9 @@ def _perception(args: argparse.Namespace) -> int:
         from bridge.transport import Node
 
         node = Node("perception", transport_from_args(args))
+        if args.wait_subscriber:
+            node.wait_for_subscriber(node.keys.hand("right"), args.wait_subscriber)
+        print("perception publishing", flush=True)
     dump = open(args.dump, "w") if args.dump else None  # noqa: SIM115 - closed below
     writer = None
     totals, detected, n = [], 0, 0
@@ -104,12 +107,14 @@ def _frames(args: argparse.Namespace):
 
 
 class _Synthetic:
+    """The scripted teleop session (scenarios/teleop_script.py) rendered frame by frame."""
+
     def __init__(self, args):
         import numpy as np
 
         from perception.noise import TofNoise
         from perception.scene import Camera, SceneConfig, SceneRenderer
-        from perception.scripts import OPERATOR_X, default_operator, teleop_pose
+        from perception.scripts import OPERATOR_X, default_operator
 
         self.cam = Camera.front(args.resolution, operator_x=OPERATOR_X)
         noise = TofNoise(sigma_1m=args.noise_mm / 1000) if args.noise_mm else TofNoise.clean()
@@ -117,16 +122,17 @@ class _Synthetic:
         self.op = default_operator()
         self.n = args.frames or 300
         self.fps = args.fps
+        self.start_s = args.start_s
         self.rng = np.random.default_rng(args.seed)
-        self.teleop_pose = teleop_pose
         self.skipped, self.errors = 0, []
 
     def __iter__(self):
+        from scenarios.teleop_script import moment
+
         for i in range(self.n):
-            t = i / self.fps
-            sf = self.teleop_pose(t, self.op, self.cam)
-            rf = self.renderer.render(self.op, sf.pose, round(t * 1e9), self.rng)
-            yield rf.frame
+            t = self.start_s + i / self.fps
+            m = moment(t, self.op, self.cam)
+            yield self.renderer.render(self.op, m.pose, round(t * 1e9), self.rng).frame
 
 
 def _synthetic_teleop(args):
@@ -211,12 +217,15 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     p.add_argument("--resolution", default="224x171", choices=["224x171", "320x240", "640x480"])
     p.add_argument("--noise-mm", type=float, default=5.0, help="synthetic ToF noise at 1 m")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--start-s", type=float, default=0.0, help="synthetic: script time to start at")
     p.add_argument("--sr305", action="store_true", help="use the SR305 intrinsics (shared data)")
     p.add_argument("--posture-model", default=None, help="a model from `train posture`")
     p.add_argument("--no-posture", action="store_true", help="skip palm/fist (posture unknown)")
     p.add_argument("--video", default=None, help="write an MP4 of the tracked hands")
     p.add_argument("--dump", default=None, help="write one JSON line per frame")
     p.add_argument("--publish", action="store_true", help="publish HandStates over Zenoh")
+    p.add_argument("--wait-subscriber", type=float, default=0.0,
+                   help="with --publish: wait up to S seconds for a subscriber first")
     p.add_argument("--realtime", action="store_true", help="pace frames at --fps, wall-clock stamps")
     add_transport_args(p)
     p.set_defaults(func=_perception)
@@ -265,3 +274,31 @@ def add_export_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_export_posture)
+
+
+def _teleop(args: argparse.Namespace) -> int:
+    if args.realtime:
+        from scenarios.teleop_rt import main_realtime
+
+        return main_realtime(args)
+    from scenarios.teleop import main_lockstep
+
+    return main_lockstep(args)
+
+
+def add_teleop_command(sub: argparse._SubParsersAction) -> None:
+    """`gesturearm teleop`."""
+    p = sub.add_parser("teleop", help="a synthetic operator steers the arm (the main demo)",
+                       description="Depth camera -> perception -> HandState -> controller -> "
+                       "PyBullet. Open palm engages (the TCP follows the hand's motion since "
+                       "engage, times the scale), fist holds, a lost hand, stale input or a "
+                       "perception restart stops the arm smoothly, and only a fresh open palm "
+                       "resumes. Lockstep by default (deterministic); --realtime runs perception "
+                       "and controller as separate processes over Zenoh and measures latency. "
+                       "Writes metrics.json, report.md and teleop.png (and teleop.mp4 with --video).")
+    p.add_argument("--config", default=None, help="a TOML file with TeleopRunConfig settings")
+    p.add_argument("--duration", type=float, default=None, help="seconds (default: the 24 s script)")
+    p.add_argument("--out", default="out/teleop", help="output folder (default: %(default)s)")
+    p.add_argument("--realtime", action="store_true", help="separate processes, wall clock, Zenoh")
+    p.add_argument("--video", action="store_true", help="also write teleop.mp4")
+    p.set_defaults(func=_teleop)

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
+
+# trained default models (posture) go to a project-local cache, not the user's home;
+# subprocesses started by tests inherit it
+os.environ.setdefault("GESTUREARM_CACHE", str(ROOT / ".pytest_cache" / "gesturearm"))
 
 
 @pytest.fixture(scope="session")

@@ -26,7 +26,7 @@ def engage(policy, n=3, centre=(0.0, 0.0, 1.0), start=1):
 
 
 def test_engages_only_after_consecutive_palms_and_follows_scaled_displacement():
-    pol = TeleopPolicy(TeleopConfig(scale=0.5, engage_frames=3))
+    pol = TeleopPolicy(TeleopConfig(scale=0.5, engage_frames=3, filter_min_cutoff_hz=0))
     assert pol.on_hand(hand(1), 33 * MS, TCP).action == "none"
     assert pol.on_hand(hand(2, posture="unknown", conf=0.3), 66 * MS, TCP).action == "none"
     engage(pol, 2, start=3)
@@ -97,3 +97,25 @@ def test_orientation_following_applies_the_hands_rotation_since_engage():
     d = pol.on_hand(msg, 200 * MS, TCP)
     rz = pin.utils.rpyToMatrix(0, 0, np.pi / 4)
     np.testing.assert_allclose(d.target.rotation, rz @ TCP.rotation, atol=1e-12)
+
+
+def test_a_relaxed_hanging_open_hand_does_not_engage():
+    pol = TeleopPolicy(TeleopConfig(engage_min_z_m=1.0))
+    engage(pol, 5, centre=(0.0, 0.3, 0.8))
+    assert not pol.engaged
+    engage(pol, 3, centre=(0.0, 0.3, 1.1), start=10)
+    assert pol.engaged
+
+
+def test_one_euro_filter_cuts_noise_on_a_still_hand_and_lags_little_on_a_moving_one():
+    from robot.filters import OneEuro
+
+    rng = np.random.default_rng(0)
+    f = OneEuro(1.5, 8.0)
+    still = [f(rng.normal(0, 0.01, 3), i * 33 * MS) for i in range(300)]
+    assert np.std(np.array(still[30:])) < 0.5 * 0.01  # noise std 1 cm -> under half (4.4 mm)
+    f.reset()
+    v = 0.5  # [m/s]
+    out = [f(np.array([v * i / 30, 0, 0]), i * 33_333_333) for i in range(90)]
+    lag_m = v * 89 / 30 - out[-1][0]
+    assert lag_m < 0.5 * v * 0.1  # under 50 ms of lag at 0.5 m/s

@@ -1,0 +1,349 @@
+"""`gesturearm teleop`: a synthetic operator steers the simulated arm through the whole pipeline.
+
+Lockstep (default): depth frame -> perception -> HandState (encoded and
+validated by the controller's Inbox, as over Zenoh) -> controller node ->
+PyBullet, on one simulated clock: a frame every 1/30 s, a control tick every
+1 ms. Deterministic and as fast as the CPU allows. `--realtime` runs the
+perception node and the controller node as two processes on the wall clock
+over Zenoh and measures camera-to-joint-command latency (scenarios/teleop_rt.py).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from bridge.errors import GesturearmError
+from bridge.messages import encode
+from perception.noise import TofNoise
+from perception.pipeline import Perception
+from perception.scene import Camera, SceneConfig, SceneRenderer
+from perception.scripts import OPERATOR_X, default_operator
+from robot.node import AliveChange, ControllerNode, ControllerNodeConfig
+from robot.safety import Status
+from robot.sim import SimWorld
+from robot.teleop import TeleopConfig
+from scenarios import teleop_script as script
+
+
+@dataclass
+class TeleopRunConfig:
+    """Settings of a teleop run (all may come from a TOML file)."""
+
+    duration_s: float = script.DURATION_S
+    fps: float = 30.0
+    resolution: str = "224x171"
+    noise_mm: float = 5.0
+    scale: float = 0.5  # TCP motion per hand motion (the arm's dexterous range is smaller than a reach)
+    seed: int = 0
+
+    @classmethod
+    def from_toml(cls, path: Path) -> TeleopRunConfig:
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise GesturearmError(f"cannot read teleop config {path}: {exc}") from exc
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise GesturearmError(f"{path}: unknown setting(s) {', '.join(unknown)}; "
+                                  f"known: {', '.join(sorted(known))}")
+        return cls(**data)
+
+
+def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
+                 posture=None) -> dict:
+    """One lockstep session; writes metrics.json, report.md and PNGs into out_dir."""
+    from perception.model_cache import default_posture_model
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    posture = posture or default_posture_model()
+    camera = Camera.front(cfg.resolution, operator_x=OPERATOR_X)
+    noise = TofNoise(sigma_1m=cfg.noise_mm / 1000) if cfg.noise_mm else TofNoise.clean()
+    renderer = SceneRenderer(camera, SceneConfig(noise=noise))
+    op = default_operator()
+    rng = np.random.default_rng(cfg.seed)
+    per = Perception(posture)
+    world = SimWorld()
+    node = ControllerNode(ControllerNodeConfig(teleop=TeleopConfig(scale=cfg.scale)),
+                          world=world, connect=False)
+    key = {s: f"gesturearm/default/perception/hand/{s}" for s in ("left", "right")}
+    frames_log, tcp_log = [], []
+    writer = None
+    n_frames = int(cfg.duration_s * cfg.fps)
+    dt_ns = node.dt_ns
+    t_ns = 0
+    down = False
+    try:
+        for k in range(n_frames):
+            t_frame = round(k * 1e9 / cfg.fps)
+            while t_ns < t_frame:  # control ticks up to this frame's capture time
+                node.advance(t_ns)
+                tcp_log.append((t_ns, world.link_pose("tcp")[0]))
+                t_ns += dt_ns
+            t = t_frame / 1e9
+            m = script.moment(t, op, camera)
+            if m.phase == "perception_down":
+                if not down:
+                    node.deliver(AliveChange(False), t_frame)
+                    down = True
+                continue
+            if down:  # perception restarts: a new node, seq from 1 again
+                down = False
+                per = Perception(posture)
+                node.deliver(AliveChange(True), t_frame)
+            rf = renderer.render(op, m.pose, t_frame, rng)
+            res = per.process(rf.frame)
+            for msg in per.to_hand_states(res):
+                got = node.hand_inbox.offer(key[msg.side], encode(msg))
+                if got is not None:
+                    node.deliver(got, t_frame)
+            right = res.hands["right"]
+            frames_log.append({
+                "t": t, "phase": m.phase, "posture_true": m.posture,
+                "hand_true": rf.hands["right"].centre.tolist(), "in_view": m.hand_in_view,
+                "detected": bool(right.detected), "hand_est": right.p_world.tolist(),
+                "posture_est": right.posture, "engaged": node.policy.engaged,
+                "perception_ms": res.stage_ms["total"]})
+            if video:
+                writer = _video_frame(writer, out_dir / "teleop.mp4", rf.frame, res, world, cfg.fps)
+        for _ in range(500):  # half a second more to come to rest
+            node.advance(t_ns)
+            tcp_log.append((t_ns, world.link_pose("tcp")[0]))
+            t_ns += dt_ns
+    finally:
+        if writer is not None:
+            writer.release()
+        world.close()
+    metrics = teleop_metrics(node, frames_log, tcp_log, cfg)
+    ref, ref_t = metrics.pop("_ref"), metrics.pop("_t")
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    _plots(out_dir, node, frames_log, tcp_log, metrics, cfg, ref, ref_t)
+    (out_dir / "report.md").write_text(report_md(metrics, cfg))
+    return metrics
+
+
+def _video_frame(writer, path: Path, frame, res, world, fps):
+    import cv2
+
+    from perception.draw import draw_result
+
+    left = draw_result(frame, res, 2)
+    h = left.shape[0]
+    rgb = world.render(width=int(h * 4 / 3), height=h) if hasattr(world, "render") else None
+    right = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR) if rgb is not None else np.zeros_like(left)
+    img = np.hstack([left, right])
+    if writer is None:
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps,
+                                 (img.shape[1], img.shape[0]))
+    writer.write(img)
+    return writer
+
+
+# -- metrics --------------------------------------------------------------------------------
+def teleop_metrics(node: ControllerNode, frames_log: list, tcp_log: list,
+                   cfg: TeleopRunConfig) -> dict:
+    """tracking_rms_mm, lag_ms, stop_time_ms, limit_violations, gesture_actions, statuses."""
+    arm = node.arm
+    ctl = node.config.controller
+    Q = np.array(node.trajectory)[:, :7]
+    T = np.array([r[0] for r in node.ticks_log]) / 1e9
+    DQ = np.array([r[1] for r in node.ticks_log])
+    DDQ = np.array([r[2] for r in node.ticks_log])
+    status = np.array([r[3] for r in node.ticks_log])
+    engaged = np.array([r[4] for r in node.ticks_log])
+    jerk = np.diff(DDQ, axis=0) / ctl.dt_s
+    lim = arm.limits
+    violations = {
+        "position": int(np.sum((Q < lim.q_min) | (Q > lim.q_max))),
+        "velocity": int(np.sum(np.abs(DQ) > lim.v_max * (1 + 1e-9))),
+        "acceleration": int(np.sum(np.abs(DDQ) > ctl.a_max * (1 + 1e-9))),
+        "jerk": int(np.sum(np.abs(jerk) > ctl.j_max * (1 + 1e-6))),
+    }
+    tcp_t = np.array([r[0] for r in tcp_log]) / 1e9
+    tcp = np.array([r[1] for r in tcp_log])
+    track = _tracking(frames_log, tcp_t, tcp, engaged, T, cfg.scale)
+    stops = _stop_times(T, DQ, engaged)
+    actions = _gesture_actions(frames_log, T, engaged, status, DQ)
+    names = {int(s): s.label for s in Status}
+    counts = {names[int(s)]: int(n) for s, n in zip(*np.unique(status, return_counts=True))}
+    per_ms = [f["perception_ms"] for f in frames_log]
+    speeds = _hand_speeds(frames_log)
+    return {
+        "mode": "lockstep", "duration_s": cfg.duration_s, "config": asdict(cfg),
+        "tracking_rms_mm": track["rms_mm"], "lag_ms": track["lag_ms"],
+        "_ref": track["_ref"], "_t": track["_t"],
+        "tracking_by_speed": track["by_speed"], "hand_speed_max_m_s": round(float(speeds.max()), 3),
+        "stop_time_ms": stops, "limit_violations": violations,
+        "gesture_actions": actions, "status_ticks": counts,
+        "perception_ms": {"p50": round(float(np.median(per_ms)), 2),
+                          "p99": round(float(np.percentile(per_ms, 99)), 2)},
+        "latency_ms": "measured in --realtime mode (separate processes over Zenoh)",
+        "dropped_messages": dict(node.hand_inbox.dropped),
+    }
+
+
+def _hand_speeds(frames_log) -> np.ndarray:
+    p = np.array([f["hand_true"] for f in frames_log])
+    t = np.array([f["t"] for f in frames_log])
+    if len(p) < 2:
+        return np.zeros(1)
+    return np.linalg.norm(np.diff(p, axis=0), axis=1) / np.maximum(np.diff(t), 1e-9)
+
+
+def _tracking(frames_log, tcp_t, tcp, engaged, T, scale) -> dict:
+    """TCP against the scaled true hand path while engaged, after the lag that aligns them."""
+    ft = np.array([f["t"] for f in frames_log])
+    hand = np.array([f["hand_true"] for f in frames_log])
+    eng_f = np.interp(ft, T, engaged.astype(float)) > 0.5 if len(T) else np.zeros(len(ft), bool)
+    # reference: TCP at engage + scale x (hand - hand at engage), per engaged segment
+    ref = np.full_like(hand, np.nan)
+    starts = np.nonzero(eng_f & ~np.r_[False, eng_f[:-1]])[0]
+    for s in starts:
+        e = s
+        while e < len(eng_f) and eng_f[e]:
+            e += 1
+        tcp0 = np.array([np.interp(ft[s], tcp_t, tcp[:, k]) for k in range(3)])
+        ref[s:e] = tcp0 + scale * (hand[s:e] - hand[s])
+    ok = np.all(np.isfinite(ref), axis=1)
+    # skip the first 0.3 s of each segment (the arm starts from rest)
+    for s in starts:
+        ok[s:s + 9] = False
+    speeds = np.r_[0.0, _hand_speeds(frames_log)]
+    best = (np.inf, 0)
+    for lag_ms in range(0, 301, 5):
+        tt = ft[ok] + lag_ms / 1000
+        actual = np.stack([np.interp(tt, tcp_t, tcp[:, k]) for k in range(3)], 1)
+        rms = float(np.sqrt(np.mean(np.sum((actual - ref[ok]) ** 2, axis=1)))) if np.any(ok) else np.nan
+        if rms < best[0]:
+            best = (rms, lag_ms)
+    tt = ft[ok] + best[1] / 1000
+    actual = np.stack([np.interp(tt, tcp_t, tcp[:, k]) for k in range(3)], 1)
+    err = np.linalg.norm(actual - ref[ok], axis=1) if np.any(ok) else np.zeros(0)
+    by_speed = {}
+    for lo, hi in ((0.0, 0.2), (0.2, 0.5), (0.5, 10.0)):
+        sel = (speeds[ok] >= lo) & (speeds[ok] < hi)
+        if np.any(sel):
+            by_speed[f"{lo}-{hi if hi < 10 else 'inf'} m/s"] = {
+                "rms_mm": round(float(np.sqrt(np.mean(err[sel] ** 2)) * 1e3), 2), "frames": int(sel.sum())}
+    return {"rms_mm": round(best[0] * 1e3, 2) if np.isfinite(best[0]) else None,
+            "lag_ms": best[1], "by_speed": by_speed, "_ref": ref, "_t": ft}
+
+
+def _stop_times(T, DQ, engaged) -> dict:
+    """From each disengage (fist, stale, lost) to rest (every |dq| < 1e-3 rad/s)."""
+    out = []
+    speed = np.abs(DQ).max(axis=1)
+    ends = np.nonzero(~engaged & np.r_[False, engaged[:-1]])[0]
+    for i in ends:
+        rest = np.nonzero(speed[i:] < 1e-3)[0]
+        if len(rest):
+            out.append((T[i + rest[0]] - T[i]) * 1e3)
+    if not out:
+        return {"p50": None, "max": None, "n": 0}
+    return {"p50": round(float(np.median(out)), 1), "max": round(float(np.max(out)), 1), "n": len(out)}
+
+
+def _gesture_actions(frames_log, T, engaged, status, DQ) -> dict:
+    """For each scripted event: was it recognised (by perception) and acted on (by the arm)?"""
+    ft = np.array([f["t"] for f in frames_log])
+    out = {}
+    for i, (t0, event, reaction) in enumerate(script.EVENTS):
+        t1 = script.EVENTS[i + 1][0] if i + 1 < len(script.EVENTS) else script.DURATION_S
+        sel = (T >= t0) & (T < t1)
+        fsel = (ft >= t0) & (ft < t1)
+        if event in ("palm", "fist"):
+            recog = float(np.mean([f["posture_est"] == event for f, s in zip(frames_log, fsel)
+                                   if s and f["detected"] and f["in_view"]] or [0.0]))
+        elif event == "hand_lost":
+            lost = [not f["detected"] for f, s in zip(frames_log, fsel) if s and not f["in_view"]]
+            recog = float(np.mean(lost)) if lost else 0.0
+        else:
+            recog = 1.0  # the restart is a fact, not a recognition
+        if reaction == "engage":
+            acted = bool(np.any(engaged[sel]))
+        else:  # stop / hold: disengaged and at rest before the next event
+            tail = sel & (T > t0 + 1.0) if t1 - t0 > 1.2 else sel & (T > t1 - 0.1)
+            acted = bool(np.any(sel) and not engaged[sel][-1]
+                         and np.abs(DQ[tail]).max() < 1e-3 if np.any(tail) else False)
+        out[f"{t0:g}s {event}"] = {"expected": reaction, "recognised": round(recog, 3),
+                                   "acted": acted}
+    for g in ("pointing", "hello"):
+        out[g] = {"expected": "move above the pointed spot" if g == "pointing" else "go home",
+                  "recognised": None, "acted": None,
+                  "note": "needs the dynamic-gesture classifier (issue 5); not in this run"}
+    return out
+
+
+# -- outputs ------------------------------------------------------------------------------
+def _plots(out_dir: Path, node, frames_log, tcp_log, metrics, cfg, ref, ref_t) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tcp_t = np.array([r[0] for r in tcp_log]) / 1e9
+    tcp = np.array([r[1] for r in tcp_log])
+    T = np.array([r[0] for r in node.ticks_log]) / 1e9
+    status = np.array([r[3] for r in node.ticks_log])
+    engaged = np.array([r[4] for r in node.ticks_log])
+    fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    for k, name in enumerate("xyz"):
+        a = ax[k]
+        a.plot(tcp_t, tcp[:, k], label="TCP (measured in PyBullet)", lw=1.2)
+        a.plot(ref_t, ref[:, k], label=f"target: true hand motion since engage x{cfg.scale:g}",
+               lw=0.9)
+        a.set_ylabel(f"{name} [m], world")
+        lo, hi = a.get_ylim()
+        a.fill_between(T, lo, hi, where=engaged, color="g", alpha=0.08, step="post")
+        a.set_ylim(lo, hi)
+    ax[0].legend(loc="upper right", fontsize=8)
+    ax[0].set_title(f"teleop (lockstep): RMS {metrics['tracking_rms_mm']} mm after "
+                    f"{metrics['lag_ms']} ms lag; green = engaged")
+    labels = [s.label for s in Status]
+    ax[3].step(T, status, where="post", lw=0.8)
+    ax[3].set_yticks(range(len(labels)), labels, fontsize=7)
+    ax[3].set_xlabel("time [s]")
+    for t0, event, _ in script.EVENTS:
+        for a in ax:
+            a.axvline(t0, color="k", lw=0.4, ls=":")
+        ax[3].text(t0, len(labels) - 0.6, event, fontsize=7, rotation=90, va="top")
+    fig.tight_layout()
+    fig.savefig(out_dir / "teleop.png", dpi=90)
+    plt.close(fig)
+
+
+def report_md(metrics: dict, cfg: TeleopRunConfig) -> str:
+    """A short human report."""
+    lines = [f"# Teleop run ({metrics['mode']}, {cfg.duration_s:g} s, {cfg.resolution}, "
+             f"{cfg.noise_mm:g} mm noise)", "",
+             f"- tracking RMS: **{metrics['tracking_rms_mm']} mm** after a lag of "
+             f"{metrics['lag_ms']} ms (TCP measured in PyBullet vs the true hand path, scaled "
+             f"x{cfg.scale:g}, while engaged); by hand speed: {metrics['tracking_by_speed']}",
+             f"- stop time (disengage to rest): {metrics['stop_time_ms']}",
+             f"- limit violations: {metrics['limit_violations']}",
+             f"- perception per frame: {metrics['perception_ms']} ms", "",
+             "| event | expected | recognised | acted |", "| --- | --- | --- | --- |"]
+    for k, v in metrics["gesture_actions"].items():
+        lines.append(f"| {k} | {v['expected']} | {v['recognised']} | {v['acted']} |")
+    lines += ["", "![teleop](teleop.png)", ""]
+    return "\n".join(lines)
+
+
+def main_lockstep(args) -> int:
+    cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
+    if args.duration:
+        cfg.duration_s = float(args.duration)
+    out = Path(args.out)
+    m = run_lockstep(cfg, out, video=args.video)
+    print(json.dumps({k: m[k] for k in ("tracking_rms_mm", "lag_ms", "stop_time_ms",
+                                        "limit_violations")}, indent=1))
+    print(f"wrote {out}/metrics.json, report.md, teleop.png" + (", teleop.mp4" if args.video else ""),
+          file=sys.stderr)
+    bad = sum(m["limit_violations"].values())
+    return 0 if bad == 0 else 1
