@@ -46,6 +46,8 @@ class Perception:
         self.tracker = HandTracker(config)
         self.posture = posture
         self.seq = 0
+        self.posture_hold_frames = 2  # a new label must be seen this often before it is reported
+        self._label: dict[str, tuple[str, float, int]] = {}  # side -> (label, conf, streak)
 
     def process(self, frame: DepthFrame) -> FrameResult:
         """Track and classify one frame."""
@@ -60,14 +62,30 @@ class Perception:
                 src = frame.amplitude if (self.posture.method == "sift_bow_svm"
                                           and frame.amplitude is not None) else image
                 label, conf = self.posture.predict(hand_crop(src, *hand.pixels))
-                hand.posture, hand.posture_confidence = label, conf
+                hand.posture, hand.posture_confidence = self._debounce(hand.side, label, conf)
             apply_surface_bias(hand, hand.posture, self.tracker.config.palm_bias_m)
             hand.p_world = frame.to_world(hand.p_camera)
+        for side, hand in tr.hands.items():
+            if not hand.detected:
+                self._label.pop(side, None)
         t2 = time.perf_counter()
         ms = dict(tr.stage_ms)
         ms["posture"] = (t2 - t1) * 1e3
         ms["total"] = (t2 - t0) * 1e3
         return FrameResult(frame.stamp_ns, tr.hands, tr.head_world, ms)
+
+    def _debounce(self, side: str, label: str, conf: float) -> tuple[str, float]:
+        """Report a change of palm/fist only once it has held for `posture_hold_frames`."""
+        cur = self._label.get(side)
+        if cur is None or cur[0] == label:
+            self._label[side] = (label, conf, 0)
+            return label, conf
+        streak = cur[2] + 1
+        if streak >= self.posture_hold_frames:
+            self._label[side] = (label, conf, 0)
+            return label, conf
+        self._label[side] = (cur[0], cur[1], streak)
+        return cur[0], min(cur[1], 1.0 - conf + 0.5)
 
     def to_hand_states(self, res: FrameResult, frame_id: str = "world") -> list[HandState]:
         """One HandState per side (detected or not), stamped with the capture time."""

@@ -51,7 +51,7 @@ class TrackerConfig:
     min_hand_px_area_m2: float = 0.002  # hand blobs smaller than this are noise [m^2]
     max_hand_px_area_m2: float = 0.025  # larger: a torso corner, not a hand [m^2]
     facing_world: tuple[float, float, float] | None = None  # operator's facing; None: toward camera
-    palm_bias_m: float = 0.012  # surface-to-centre offset of an open palm along the view ray
+    palm_bias_m: float = 0.014  # surface-to-centre offset of an open palm along the view ray
     assoc_max_m: float = 0.35  # previous-hand association radius
     near_margin_m: float = 0.15  # parts this much nearer than the torso are looked at by depth
     noise_sigma_1m: float = 0.005  # expected depth noise at 1 m (membership tolerance) [m]
@@ -476,6 +476,7 @@ class HandTracker:
         hand = Hand("", True, centroid.copy(), centroid.copy(), R, R, np.zeros((6, 3)), (rr, cc),
                     area, conf, connected=connected)
         hand.p_surface = centroid  # type: ignore[attr-defined]
+        hand.relief_m = float(np.sqrt(max(evals[0], 0.0)))  # type: ignore[attr-defined]
         hand.tip = tip_p  # type: ignore[attr-defined]
         hand.forearm_axis = axis  # type: ignore[attr-defined]
         return hand
@@ -525,13 +526,19 @@ class HandTracker:
         return _rot_to_quat_xyzw(R)
 
 
-def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.012) -> None:
-    """Push the surface centroid back along the view ray to the hand's volume centre."""
+def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.014) -> None:
+    """Push the surface centroid back along the view ray to the hand's volume centre.
+
+    An open hand: `palm_bias_m` (half its thickness plus the fingers' share);
+    a fist or an unknown blob: 0.65 of the blob's radius (the visible cap of a
+    ball has its centroid 2/3 r in front of the centre). Both measured on
+    synthetic hands (needed offset p50: palm 12-16 mm, fist 0.62-0.69 r).
+    """
     if not hand.detected:
         return
     p = hand.p_surface if hasattr(hand, "p_surface") else hand.p_camera
     if posture == "palm":
         bias = palm_bias_m
-    else:  # a roughly round blob: 2/3 of its radius (visible cap of a sphere)
-        bias = 2.0 / 3.0 * np.sqrt(hand.area_m2 / np.pi)
+    else:
+        bias = 0.65 * np.sqrt(hand.area_m2 / np.pi)
     hand.p_camera = p + bias * p / np.linalg.norm(p)

@@ -41,6 +41,7 @@ class ControllerConfig:
     a_max: float = 8.0  # joint acceleration limit [rad/s^2]
     j_max: float = 80.0  # joint jerk limit [rad/s^3]
     servo_gain: float = 60.0  # [1/s] fraction of the pose error removed per second
+    ff_accel_tau_s: float = 0.06  # [s] low-pass of the acceleration fed forward to Ruckig
     ik: IkConfig = field(default_factory=IkConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     gripper_open: float = 0.03  # [m] per finger
@@ -239,7 +240,15 @@ class Controller:
     def _set_ref(self, q_new: np.ndarray) -> None:
         dt = self.config.dt_s
         dq_new = (q_new - self.q_ref) / dt
-        self.ddq_ref = (dq_new - self.dq_ref) / dt
+        dd = (dq_new - self.dq_ref) / dt
+        tau = self.config.ff_accel_tau_s
+        # the acceleration feed-forward is low-passed: a noisy 30 Hz stream makes the
+        # reference's velocity step at every sample, and fed raw to Ruckig those steps
+        # ring (TCP jitter 5x the target noise; 2x with 60 ms)
+        self.ddq_ref = dd if tau <= 0 else self.ddq_ref + dt / (tau + dt) * (dd - self.ddq_ref)
+        # a joint whose reference stopped (held at a bound) must not ask Ruckig for a
+        # state "at rest but accelerating": Ruckig has no profile for it
+        self.ddq_ref[np.abs(dq_new) < 1e-9] = 0.0
         self.dq_ref, self.q_ref = dq_new, q_new
 
     def _at_joint_bound(self) -> bool:

@@ -42,9 +42,10 @@ class TeleopConfig:
     min_posture_confidence: float = 0.6
     stale_timeout_s: float = 0.15
     follow_orientation: bool = False
-    max_hand_step_m: float = 0.25  # a jump larger than this between frames disengages
-    filter_min_cutoff_hz: float = 1.5  # One Euro filter on the hand centre (0: off)
-    filter_beta: float = 8.0
+    max_hand_step_m: float = 0.12  # a jump larger than this between frames disengages
+    engage_max_step_m: float = 0.04  # the engaging palms must hold this still (per frame)
+    filter_min_cutoff_hz: float = 1.0  # One Euro filter on the hand centre (0: off)
+    filter_beta: float = 4.0
     engage_min_z_m: float = 1.0  # [m] world height the palm must be raised to (a relaxed,
     # hanging hand is an open hand too, at ~0.8 m: it must not engage)
 
@@ -74,13 +75,14 @@ class TeleopPolicy:
         self._rot_hand0: np.ndarray | None = None
         self._tcp0: pin.SE3 | None = None
         self._last_centre: np.ndarray | None = None
+        self._last_palm: np.ndarray | None = None
         self.engage_count = 0
         c = self.config
         self._filter = OneEuro(c.filter_min_cutoff_hz, c.filter_beta) if c.filter_min_cutoff_hz > 0 else None
 
     def _disengage(self, reason: str) -> Decision:
         was = self.engaged
-        self.engaged, self.reason, self._palms = False, reason, 0
+        self.engaged, self.reason, self._palms, self._last_palm = False, reason, 0, None
         self._last_centre = None
         return Decision("hold", None, reason) if was else Decision("none", None, reason)
 
@@ -102,8 +104,10 @@ class TeleopPolicy:
             self._last_centre = centre
             smooth = self._filter(centre, msg.stamp_ns) if self._filter else centre
             return Decision("target", self._target(smooth, msg.orientation))
+        steady = self._last_palm is None or np.linalg.norm(centre - self._last_palm) <= cfg.engage_max_step_m
         if confident and msg.posture == "palm" and centre[2] >= cfg.engage_min_z_m:
-            self._palms += 1
+            self._palms = self._palms + 1 if steady else 1
+            self._last_palm = centre
             if self._palms >= cfg.engage_frames:
                 self.engaged, self.reason = True, "engaged"
                 self.engage_count += 1
@@ -114,7 +118,7 @@ class TeleopPolicy:
                     self._filter(centre, msg.stamp_ns)
                 return Decision("target", self._target(centre, msg.orientation))
         else:
-            self._palms = 0
+            self._palms, self._last_palm = 0, None
         return NONE
 
     def _target(self, centre: np.ndarray, quat_xyzw) -> pin.SE3:

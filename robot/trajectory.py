@@ -93,6 +93,7 @@ class JointTrajectory:
         inp.max_jerk = limits.j_max.tolist()
         self._position_interface = [ControlInterface.Position] * self.dofs
         self.filter_interventions = 0  # ticks on which the safety filter made a DoF brake
+        self.feedforward_fallbacks = 0  # ticks followed without the acceleration feed-forward
         self.reset(q0)
 
     def reset(self, q: np.ndarray) -> None:
@@ -167,8 +168,18 @@ class JointTrajectory:
             try:
                 result = self._otg.update(inp, self._out)
             except RuckigError as exc:  # input validation raises instead of returning -100
-                code = int(Result.ErrorInvalidInput)
-                raise TrajectoryError(code, RESULT_NAMES[code], str(exc).strip()) from exc
+                if not any(inp.target_acceleration):
+                    code = int(Result.ErrorInvalidInput)
+                    raise TrajectoryError(code, RESULT_NAMES[code], str(exc).strip()) from exc
+                # a target "almost at rest but accelerating" (a smoothed feed-forward) can
+                # have no profile: follow with the reference's velocity only this tick
+                inp.target_acceleration = [0.0] * self.dofs
+                self.feedforward_fallbacks += 1
+                try:
+                    result = self._otg.update(inp, self._out)
+                except RuckigError as exc2:
+                    code = int(Result.ErrorInvalidInput)
+                    raise TrajectoryError(code, RESULT_NAMES[code], str(exc2).strip()) from exc2
         code = int(result)
         if code < 0:
             raise TrajectoryError(code, RESULT_NAMES.get(code, "unknown"), f"target={target}")

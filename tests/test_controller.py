@@ -163,3 +163,32 @@ def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm):
     vel_fd = np.diff(Q, axis=0) / 1e-3
     assert np.all(np.abs(vel_fd) <= lim.v_max * (1 + 1e-6))
     assert ctl.status_counts[Status.OK] > 0 and ctl.status_counts[Status.STALE_INPUT] > 0
+
+
+def test_a_30hz_target_stream_is_followed_smoothly_and_its_noise_is_not_amplified(arm):
+    """Camera-rate targets: the reference interpolates between samples (no ringing)."""
+
+
+    q0 = arm.q_home()
+    T0 = arm.fk(q0)
+    quat = pin.Quaternion(T0.rotation)
+    qx = (quat.x, quat.y, quat.z, quat.w)
+
+    def path(t):
+        return T0.translation + np.array([0.05 * np.sin(1.26 * t), 0.08 * np.sin(1.57 * t),
+                                          0.05 * np.sin(0.94 * t)])
+
+    rng = np.random.default_rng(0)
+    for noise, bound in ((0.0, 0.006), (0.005, 0.02)):
+        c = Controller(arm, q0)
+        P = []
+        for k in range(6000):
+            if k % 33 == 0:
+                c.set_target(path(k / 1000) + rng.normal(0, noise, 3) * (noise > 0), qx, k * 1_000_000)
+            P.append(arm.fk(c.step(k * 1_000_000).q).translation)
+        P = np.array(P[1000:])
+        T = np.arange(1000, 6000) / 1000
+        rms = min(np.sqrt(np.mean(np.sum((P - np.array([path(t - lag) for t in T])) ** 2, 1)))
+                  for lag in np.arange(0, 0.15, 0.005))
+        # noise: 5 mm per axis = 8.7 mm per sample; the TCP stays within ~2x of it
+        assert rms < bound, (noise, rms)

@@ -21,7 +21,7 @@ def session(tmp_path_factory, posture_model):
 
 def test_the_arm_follows_an_engaged_hand_within_centimetres(session):
     m, out = session
-    assert m["tracking_rms_mm"] is not None and m["tracking_rms_mm"] < 40.0
+    assert m["tracking_rms_mm"] is not None and m["tracking_rms_mm"] < 15.0
     assert (out / "metrics.json").exists() and (out / "teleop.png").exists()
     assert (out / "report.md").read_text().startswith("# Teleop run")
 
