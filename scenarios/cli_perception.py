@@ -155,6 +155,17 @@ def _eval_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval_gestures(args: argparse.Namespace) -> int:
+    from perception.eval_gestures import evaluate, markdown
+    from scenarios.report import write_results
+
+    root = Path(args.data) if args.data else Path(__file__).resolve().parents[2] / "shared" / "data"
+    res = evaluate(root, args.quick)
+    write_results(Path(args.json), res, markdown(res))
+    print(f"wrote {args.json} and {Path(args.json).with_suffix('.md')}")
+    return 0
+
+
 def _train_posture(args: argparse.Namespace) -> int:
     from perception.folders import load_posture_folder
     from perception.posture import PostureClassifier
@@ -239,6 +250,17 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     e.add_argument("--quick", action="store_true", help="a small smoke run")
     e.add_argument("--frames", type=int, default=0, help="frames per run (default: 150)")
     e.set_defaults(func=_eval_perception)
+
+    e = eval_sub.add_parser("gestures", help="five-state classifier and real Kinect data",
+                            description="The arm-gesture seed's five-state MLP with and without "
+                            "its RBF feedback on operators never seen (per-class TP/FP, Table II "
+                            "layout), and segment classification of the real MSRC-12 and "
+                            "UTKinect skeletons with persons held out.")
+    e.add_argument("--json", required=True)
+    e.add_argument("--quick", action="store_true")
+    e.add_argument("--data", default=None, help="folder with msrc12/ and utkinect/ "
+                   "(default: ../shared/data next to the project)")
+    e.set_defaults(func=_eval_gestures)
 
     e = eval_sub.add_parser("posture", help="accuracy of a posture model on a folder",
                             description="DIR holds palm/ and fist/ subfolders of images.")

@@ -1,0 +1,54 @@
+"""The 4 arm angles of the arm-gesture seed from 3D shoulder, elbow and wrist points.
+
+The inverse of `perception.human.arm_dh`: in the torso frame (x forward, y to
+the operator's left, z up), the upper arm direction u = (sin q1 cos q2,
+sin q2, -cos q1 cos q2) gives flexion q1 and abduction q2; the elbow angle q4
+is the angle between upper arm and forearm; the humeral rotation q3 is the
+azimuth of the forearm about the upper arm. The right arm is mirrored (q2 and
+q3 change sign), as in the model. Torso yaw is the heading of the shoulder line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def torso_frame(shoulder_left: np.ndarray, shoulder_right: np.ndarray,
+                up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+    """Rotation (columns x forward, y left, z up) of the torso from the two shoulders."""
+    up = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    y = np.asarray(shoulder_left, dtype=float) - np.asarray(shoulder_right, dtype=float)
+    y = y - (y @ up) * up
+    n = np.linalg.norm(y)
+    y = y / n if n > 1e-9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(y, up)
+    return np.column_stack([x, y, up])
+
+
+def arm_angles(shoulder, elbow, wrist, R_torso: np.ndarray, side: str) -> np.ndarray:
+    """(q1 flexion, q2 abduction, q3 rotation, q4 elbow) [rad] of one arm."""
+    s, e, w = (np.asarray(v, dtype=float) for v in (shoulder, elbow, wrist))
+    u = R_torso.T @ (e - s)
+    f = R_torso.T @ (w - e)
+    nu, nf = np.linalg.norm(u), np.linalg.norm(f)
+    if nu < 1e-6 or nf < 1e-6:
+        return np.zeros(4)
+    u, f = u / nu, f / nf
+    q2 = float(np.arcsin(np.clip(u[1], -1, 1)))
+    q1 = float(np.arctan2(u[0], -u[2]))
+    q4 = float(np.arccos(np.clip(u @ f, -1, 1)))
+    # the forearm in the frame after flexion and abduction: (cos q3 sin q4, sin q3 sin q4, -cos q4)
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    ry = np.array([[c1, 0, -s1], [0, 1, 0], [s1, 0, c1]])  # Ry(-q1)
+    rx = np.array([[1, 0, 0], [0, c2, -s2], [0, s2, c2]])
+    fa = (ry @ rx).T @ f
+    q3 = float(np.arctan2(fa[1], fa[0])) if np.sin(q4) > 1e-3 else 0.0
+    q = np.array([q1, q2, q3, q4])
+    if side == "right":
+        q[1:3] *= -1
+    return q
+
+
+def torso_yaw(R_torso: np.ndarray) -> float:
+    """Heading [rad] of the torso's forward axis about world z."""
+    return float(np.arctan2(R_torso[1, 0], R_torso[0, 0]))

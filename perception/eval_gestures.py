@@ -1,0 +1,120 @@
+"""`gesturearm eval gestures`: the five-state classifier across operators, real Kinect data
+across persons.
+
+Five-state: operators 0-19 train the MLP, 20-29 the RBF network, 100-119 test
+(never seen). Rates per class in the layout of the seed's Table II: tp = the
+class's frames labelled as it (recall), fp = other frames labelled as it
+(over all other frames), fn = 1 - tp; with and without the RBF feedback, and
+with the debouncing filter (null labels counted as misses). The frames are
+the joint-angle level here (the arm angles come from the synthetic truth plus
+3 deg noise, not yet through the depth pipeline).
+Real: segment classification (skeleton features, RBF SVM) with folds of
+persons held out: MSRC-12 (4 gestures, 12 persons), UTKinect (10 actions, and
+the arm-only ones: waveHands, push, pull, clapHands, throw).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from perception.five_state import ClassLabelFilter, FiveStateClassifier, FiveStateConfig
+from perception.gesture_motion import STATES, operator_sequences
+from perception.segment_classifier import cross_person
+
+ARM_ACTIONS = ("waveHands", "push", "pull", "clapHands", "throw")
+
+
+def _rates(y: np.ndarray, p: np.ndarray) -> dict:
+    out = {}
+    for i, s in enumerate(STATES):
+        tp = float(np.mean(p[y == i] == i)) if np.any(y == i) else None
+        fp = float(np.mean(p[y != i] == i)) if np.any(y != i) else None
+        out[s] = {"tp": round(tp, 4), "fp": round(fp, 4), "fn": round(1 - tp, 4)}
+    return out
+
+
+def five_state(quick: bool = False) -> dict:
+    n_a, n_b, n_t = (6, 4, 4) if quick else (20, 10, 20)
+    train_a = [s for o in range(n_a) for s in operator_sequences(o)]
+    train_b = [s for o in range(n_a, n_a + n_b) for s in operator_sequences(o)]
+    test = [s for o in range(100, 100 + n_t) for s in operator_sequences(o)]
+    y = np.concatenate([lab for _, lab in test])
+    res, clfs = {}, {}
+    for name, fb in (("with_rbf", True), ("without_rbf", False)):
+        clf = FiveStateClassifier(FiveStateConfig(feedback=fb)).fit(train_a, train_b if fb else None)
+        clfs[name] = clf
+        p = np.concatenate([clf.predict_sequence(q) for q, _ in test])
+        res[name] = _rates(y, p)
+        res[name]["_accuracy"] = round(float(np.mean(p == y)), 4)
+    # the debounced output of the RBF model (null counts as a miss)
+    clf = clfs["with_rbf"]
+    pf = []
+    for q, _ in test:
+        clf.reset()
+        filt = ClassLabelFilter(5, 3)
+        for a in q:
+            lab = filt(clf.update(a)[0])
+            pf.append(STATES.index(lab) if lab is not None else -1)
+    res["with_rbf_debounced"] = _rates(y, np.array(pf))
+    t = []
+    clf.reset()
+    for a in test[0][0][:600]:
+        t0 = time.perf_counter()
+        clf.update(a)
+        t.append((time.perf_counter() - t0) * 1e3)
+    res["ms_per_frame"] = {"p50": round(float(np.median(t)), 4), "p99": round(float(np.percentile(t, 99)), 4)}
+    res["operators"] = {"mlp": n_a, "rbf": n_b, "test": n_t}
+    return res
+
+
+def _folds(segments, k: int) -> dict:
+    persons = sorted({s.person for s in segments})
+    folds = [set(persons[i::k]) for i in range(k)]
+    runs = [cross_person(segments, f) for f in folds]
+    n = sum(r["n_test"] for r in runs)
+    acc = sum(r["accuracy"] * r["n_test"] for r in runs) / n
+    return {"accuracy": round(acc, 4), "folds": runs}
+
+
+def real(data_root: Path) -> dict:
+    from perception.skeleton import read_msrc12, read_utkinect
+
+    out = {}
+    msrc = data_root / "msrc12"
+    if msrc.is_dir():
+        out["msrc12"] = _folds(read_msrc12(msrc), 3)
+    utk = data_root / "utkinect"
+    if utk.is_dir():
+        segs = read_utkinect(utk)
+        out["utkinect_all_10"] = _folds(segs, 3)
+        out["utkinect_arm_actions"] = _folds([s for s in segs if s.label in ARM_ACTIONS], 3)
+    if not out:
+        out["note"] = f"no real recordings under {data_root}"
+    return out
+
+
+def evaluate(data_root: Path, quick: bool = False) -> dict:
+    fs = five_state(quick)
+    r = real(data_root)
+    return {"five_state": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
+            "ms_per_frame": fs["ms_per_frame"], "five_state_operators": fs["operators"],
+            "real": {k: (v["accuracy"] if isinstance(v, dict) else v) for k, v in r.items()},
+            "real_detail": r,
+            "assembly": "not built yet (k-means + HMM on the route feature: issue 5)"}
+
+
+def markdown(res: dict) -> str:
+    lines = ["| state | TP with RBF | FP with RBF | TP without | FP without | TP debounced | FP debounced |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    fs = res["five_state"]
+    for s in STATES:
+        a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["with_rbf_debounced"][s]
+        lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} |")
+    lines += ["", "| real data (persons held out) | accuracy |", "| --- | --- |"]
+    for k, v in res["real"].items():
+        lines.append(f"| {k} | {v} |")
+    lines.append(f"\nfive-state classification: {res['ms_per_frame']['p50']} ms per frame (p50)\n")
+    return "\n".join(lines)

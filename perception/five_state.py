@@ -1,0 +1,184 @@
+"""The five-state arm-gesture classifier of the arm-gesture seed: MLP with RBF feedback.
+
+Input per frame: the last 10 frames of the 4 arm angles (40 numbers), plus 4
+numbers fed back from an RBF network that predicts the next state from the
+MLP's previous output (44 in all, as in the paper). Training, as the seed:
+the RBF network is trained on a subset of operators disjoint from the MLP's,
+to predict the state at t+1 from a feedback-free MLP's posterior at t; then
+the final MLP learns with the fed-back numbers. The ablation (`feedback=False`)
+is the same MLP on the 40 numbers only.
+
+Online: `update(angles) -> (state, scores)`, one arm, one frame at a time;
+the forward passes run in numpy (~20 us) instead of sklearn's predict_proba
+(~150 us per call). `ClassLabelFilter` is the optional debouncing post-filter
+(majority over a window with a null label, like GRT's class-label filter).
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.cluster import KMeans
+from sklearn.linear_model import LogisticRegression
+from sklearn.neural_network import MLPClassifier
+from sklearn.preprocessing import StandardScaler
+
+from perception.gesture_motion import STATES
+
+HISTORY = 10
+N_FEEDBACK = 4  # the predicted probabilities of the 4 non-idle states
+
+
+def windows(angles: np.ndarray) -> np.ndarray:
+    """(n, 40): for each frame the last HISTORY frames of angles (the first repeated)."""
+    n = len(angles)
+    pad = np.vstack([np.repeat(angles[:1], HISTORY - 1, 0), angles])
+    idx = np.arange(n)[:, None] + np.arange(HISTORY)[None, :]
+    w = pad[idx]  # (n, HISTORY, 4)
+    # the newest pose and the motion over the window (relative to the newest pose)
+    return np.concatenate([w[:, -1, :], (w[:, :-1, :] - w[:, -1:, :]).reshape(n, -1)], axis=1)
+
+
+class _Rbf:
+    """RBF network: k-means centres, Gaussian activations, logistic output layer."""
+
+    def __init__(self, k: int = 20, seed: int = 0):
+        self.k, self.seed = k, seed
+
+    def fit(self, X: np.ndarray, y: np.ndarray) -> _Rbf:
+        self.km = KMeans(self.k, n_init=4, random_state=self.seed).fit(X)
+        c = self.km.cluster_centers_
+        d = np.linalg.norm(c[:, None] - c[None], axis=2)
+        self.width = float(np.median(d[d > 0])) if np.any(d > 0) else 1.0
+        self.out = LogisticRegression(max_iter=2000).fit(self._phi(X), y)
+        # make sure all 5 classes have a column
+        self.cols = [list(self.out.classes_).index(i) if i in self.out.classes_ else None
+                     for i in range(len(STATES))]
+        return self
+
+    def _phi(self, X: np.ndarray) -> np.ndarray:
+        d2 = ((X[:, None, :] - self.km.cluster_centers_[None]) ** 2).sum(-1)
+        return np.exp(-d2 / (2 * self.width ** 2))
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        p = self.out.predict_proba(self._phi(X))
+        full = np.zeros((len(X), len(STATES)))
+        for i, c in enumerate(self.cols):
+            if c is not None:
+                full[:, i] = p[:, c]
+        return full
+
+
+def _forward(mlp: MLPClassifier, x: np.ndarray) -> np.ndarray:
+    """numpy forward pass of a fitted ReLU MLP with softmax output."""
+    h = x
+    for W, b in zip(mlp.coefs_[:-1], mlp.intercepts_[:-1]):
+        h = np.maximum(h @ W + b, 0)
+    z = h @ mlp.coefs_[-1] + mlp.intercepts_[-1]
+    z = z - z.max(axis=-1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+@dataclass
+class FiveStateConfig:
+    hidden: tuple[int, int] = (64, 32)
+    rbf_centres: int = 20
+    feedback: bool = True
+    seed: int = 0
+
+
+class FiveStateClassifier:
+    """Per-arm online classifier of idle / preparation / pointing / hello / retraction."""
+
+    def __init__(self, config: FiveStateConfig | None = None):
+        self.config = config or FiveStateConfig()
+        self.reset()
+
+    # -- training -----------------------------------------------------------------------------
+    def _mlp(self) -> MLPClassifier:
+        c = self.config
+        return MLPClassifier(c.hidden, max_iter=400, early_stopping=True, random_state=c.seed)
+
+    def fit(self, seqs_mlp: list[tuple[np.ndarray, np.ndarray]],
+            seqs_rbf: list[tuple[np.ndarray, np.ndarray]] | None = None) -> FiveStateClassifier:
+        """Train on (angles, labels) sequences; `seqs_rbf` (other operators) for the RBF net."""
+        Xa = np.vstack([windows(q) for q, _ in seqs_mlp])
+        ya = np.concatenate([lab for _, lab in seqs_mlp])
+        self.scaler = StandardScaler().fit(Xa)
+        mlp0 = self._mlp().fit(self.scaler.transform(Xa), ya)
+        self.mlp0 = mlp0
+        if not self.config.feedback:
+            self.mlp = mlp0
+            self.rbf = None
+            return self
+        if not seqs_rbf:
+            raise ValueError("the RBF network needs its own (disjoint) training sequences")
+        # RBF: MLP0 posterior at t -> state at t+1, on the disjoint subset
+        P, Y = [], []
+        for q, lab in seqs_rbf:
+            p = self._proba(mlp0, self.scaler.transform(windows(q)))
+            P.append(p[:-1])
+            Y.append(lab[1:])
+        self.rbf = _Rbf(self.config.rbf_centres, self.config.seed).fit(np.vstack(P), np.concatenate(Y))
+        # the final MLP with the fed-back numbers (from MLP0's previous posterior)
+        X1 = []
+        for q, _ in seqs_mlp:
+            xa = self.scaler.transform(windows(q))
+            p0 = self._proba(mlp0, xa)
+            fb = self.rbf.predict_proba(np.vstack([p0[:1], p0[:-1]]))[:, 1:]
+            X1.append(np.hstack([xa, fb]))
+        self.mlp = self._mlp().fit(np.vstack(X1), ya)
+        return self
+
+    @staticmethod
+    def _proba(mlp: MLPClassifier, X: np.ndarray) -> np.ndarray:
+        p = _forward(mlp, X)
+        full = np.zeros((len(X), len(STATES)))
+        full[:, mlp.classes_] = p
+        return full
+
+    # -- online ----------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the history (a new sequence or a lost arm)."""
+        self._hist: deque[np.ndarray] = deque(maxlen=HISTORY)
+        self._prev: np.ndarray | None = None
+
+    def update(self, angles: np.ndarray) -> tuple[str, dict[str, float]]:
+        """One frame of one arm's 4 angles [rad] -> (state, score per state)."""
+        a = np.asarray(angles, dtype=float)
+        if not self._hist:
+            for _ in range(HISTORY - 1):
+                self._hist.append(a)
+        self._hist.append(a)
+        w = np.array(self._hist)
+        x = np.concatenate([w[-1], (w[:-1] - w[-1]).ravel()])[None]
+        x = (x - self.scaler.mean_) / self.scaler.scale_
+        if self.rbf is not None:
+            prev = self._prev if self._prev is not None else np.eye(len(STATES))[0][None]
+            fb = self.rbf.predict_proba(prev)[:, 1:]
+            x = np.hstack([x, fb])
+        p = self._proba(self.mlp, x)
+        self._prev = p
+        i = int(np.argmax(p[0]))
+        return STATES[i], {s: float(v) for s, v in zip(STATES, p[0])}
+
+    def predict_sequence(self, angles: np.ndarray) -> np.ndarray:
+        """State indices of a whole sequence, run online frame by frame (with feedback)."""
+        self.reset()
+        return np.array([STATES.index(self.update(a)[0]) for a in angles])
+
+
+class ClassLabelFilter:
+    """Debouncing: the label that holds a majority of the last `window` frames, else None."""
+
+    def __init__(self, window: int = 5, min_count: int = 3):
+        self.window, self.min_count = window, min_count
+        self._buf: deque[str] = deque(maxlen=window)
+
+    def __call__(self, label: str) -> str | None:
+        self._buf.append(label)
+        lab, n = Counter(self._buf).most_common(1)[0]
+        return lab if n >= self.min_count else None

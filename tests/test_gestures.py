@@ -1,0 +1,89 @@
+"""Arm angles, the five-state classifier, and real Kinect skeletons across persons."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception.arm_angles import arm_angles, torso_frame
+from perception.five_state import ClassLabelFilter, FiveStateClassifier, FiveStateConfig
+from perception.gesture_motion import STATES, operator_sequences
+from perception.human import Anthropometry, ArmPose, BodyPose, Operator
+from tests.conftest import SHARED_DATA
+
+
+def test_arm_angles_invert_the_body_model_for_any_pose_and_heading():
+    rng = np.random.default_rng(0)
+    op = Operator(Anthropometry(1.7))
+    for _ in range(200):
+        ql = np.array([rng.uniform(-0.3, 2.3), rng.uniform(0, 1.3), rng.uniform(-0.6, 0.6),
+                       rng.uniform(0.2, 1.9)])
+        qr = np.array([rng.uniform(-0.3, 2.3), rng.uniform(0, 1.3), rng.uniform(-0.6, 0.6),
+                       rng.uniform(0.2, 1.9)])
+        pose = BodyPose(np.array([2.0, 0.0, 0.0]), rng.uniform(-3, 3), rng.uniform(-0.3, 0.3),
+                        ArmPose(ql), ArmPose(qr))
+        _, t, _ = op.primitives(pose)
+        R = torso_frame(t["left"].shoulder, t["right"].shoulder)
+        for side, q in (("left", ql), ("right", qr)):
+            est = arm_angles(t[side].shoulder, t[side].elbow, t[side].wrist, R, side)
+            np.testing.assert_allclose(est, q, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def classifiers():
+    a = [s for o in range(6) for s in operator_sequences(o)]
+    b = [s for o in range(6, 10) for s in operator_sequences(o)]
+    return {fb: FiveStateClassifier(FiveStateConfig(feedback=fb)).fit(a, b if fb else None)
+            for fb in (True, False)}
+
+
+def test_five_states_are_told_apart_on_operators_never_seen(classifiers):
+    test = [s for o in range(200, 204) for s in operator_sequences(o)]
+    y = np.concatenate([lab for _, lab in test])
+    for clf in classifiers.values():
+        p = np.concatenate([clf.predict_sequence(q) for q, _ in test])
+        for state in ("idle", "pointing", "hello"):
+            i = STATES.index(state)
+            assert np.mean(p[y == i] == i) > 0.85, state
+            assert np.mean(p[y != i] == i) < 0.12, state
+        for state in ("preparation", "retraction"):  # the short transitions
+            i = STATES.index(state)
+            assert np.mean(p[y == i] == i) > 0.5, state
+
+
+def test_online_update_matches_the_batch_run_and_the_filter_debounces(classifiers):
+    clf = classifiers[True]
+    q, _ = operator_sequences(300)[0]
+    batch = clf.predict_sequence(q[:200])
+    clf.reset()
+    online = [STATES.index(clf.update(a)[0]) for a in q[:200]]
+    assert list(batch) == online
+    f = ClassLabelFilter(5, 3)
+    out = [f(x) for x in ["idle", "hello", "idle", "idle", "hello", "hello", "hello"]]
+    assert out[:2] == [None, None] and out[3] == "idle" and out[-1] == "hello"
+
+
+MSRC = SHARED_DATA / "msrc12"
+UTK = SHARED_DATA / "utkinect"
+
+
+@pytest.mark.skipif(not MSRC.is_dir(), reason="shared MSRC-12 recordings not present")
+def test_msrc12_gestures_are_recognised_for_persons_never_seen():
+    from perception.segment_classifier import cross_person
+    from perception.skeleton import read_msrc12
+
+    segs = read_msrc12(MSRC)
+    assert {s.label for s in segs} == {"lift_arms", "push_right", "shoot", "had_enough"}
+    assert len({s.person for s in segs}) == 12 and len(segs) > 400
+    r = cross_person(segs, {"09", "10", "11", "12"})
+    assert r["accuracy"] >= 0.9
+
+
+@pytest.mark.skipif(not UTK.is_dir(), reason="shared UTKinect recordings not present")
+def test_utkinect_arm_actions_across_persons():
+    from perception.segment_classifier import cross_person
+    from perception.skeleton import read_utkinect
+
+    segs = [s for s in read_utkinect(UTK) if s.label in ("waveHands", "push", "pull", "clapHands")]
+    r = cross_person(segs, {"s08", "s09", "s10"})
+    assert r["accuracy"] >= 0.8
