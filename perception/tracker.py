@@ -6,10 +6,9 @@ Per frame (`HandTracker.update`):
    connected part is the body, smaller near parts are kept as possible hands
    (a hand in front of the torso is cut off by the depth jump);
 2. head: the highest body point (world up) near the body's lateral middle;
-3. geodesic extremities by farthest-point iteration from the head (Dijkstra
-   from the head, then from head + extremities found so far); an extremity
-   that touches the leg cut, or is closer than `min_branch_m` to a source, is
-   not a hand;
+3. geodesic extremities: local maxima of the distance from the head, at least
+   `min_branch_m` out, thinned by geodesic non-maximum suppression; one on the
+   legs or on the way to a hand already found (an elbow) is not a hand;
 4. each hand: the pixels up to its wrist (the narrowest section of the
    branch within ~one hand length of the tip), its 3D centroid pushed back
    along the view ray for the surface bias, PCA orientation with the forearm
@@ -230,7 +229,7 @@ class HandTracker:
         candidates = []
         limb_points: list[np.ndarray] = []  # surface points along accepted hands' routes
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
-        self.debug = []
+        self.debug = []  # why each candidate was kept or not (diagnostics, see `_why`)
         # distances from every extremity at once (one Dijkstra call: scipy's per-call
         # overhead is most of a local search's cost)
         if extremities:

@@ -6,7 +6,6 @@ import socket
 import time
 
 import numpy as np
-import pytest
 
 from bridge.messages import HandState
 from bridge.recording import Recorder, read_records, replay
