@@ -20,3 +20,15 @@ def p50_p99(values) -> dict:
     """Median and 99th percentile of `values`, rounded to 0.1 (same unit as the values)."""
     v = np.asarray(values, dtype=float)
     return {"p50": round(float(np.percentile(v, 50)), 1), "p99": round(float(np.percentile(v, 99)), 1)}
+
+
+def limit_violations(Q, DQ, DDQ, q_min, q_max, v_max, a_max, j_max, dt_s: float) -> dict:
+    """Counts of commanded samples beyond each limit (jerk by finite differences)."""
+    Q, DQ, DDQ = (np.asarray(x) for x in (Q, DQ, DDQ))
+    jerk = np.diff(DDQ, axis=0) / dt_s
+    return {
+        "position": int(np.sum((Q < q_min) | (Q > q_max))),
+        "velocity": int(np.sum(np.abs(DQ) > v_max * (1 + 1e-9))),
+        "acceleration": int(np.sum(np.abs(DDQ) > a_max * (1 + 1e-9))),
+        "jerk": int(np.sum(np.abs(jerk) > j_max * (1 + 1e-6))),
+    }

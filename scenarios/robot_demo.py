@@ -19,6 +19,7 @@ from robot.controller import Controller, ControllerConfig
 from robot.model import ArmModel
 from robot.safety import Status
 from robot.sim import SimWorld
+from scenarios.report import limit_violations
 
 GRIP_OPEN = 0.03  # [m] per finger
 GRIP_CLOSED = 0.0
@@ -152,12 +153,8 @@ def _metrics(arm, cfg, phase, target, actual, Q, DQ, DDQ, status, dt) -> dict:
     eight = phase == "eight"
     jerk = np.diff(DDQ, axis=0) / dt
     lim = arm.limits
-    violations = {
-        "position": int(np.sum((Q < lim.q_min) | (Q > lim.q_max))),
-        "velocity": int(np.sum(np.abs(DQ) > lim.v_max * (1 + 1e-9))),
-        "acceleration": int(np.sum(np.abs(DDQ) > cfg.a_max * (1 + 1e-9))),
-        "jerk": int(np.sum(np.abs(jerk) > cfg.j_max * (1 + 1e-6))),
-    }
+    violations = limit_violations(Q, DQ, DDQ, lim.q_min, lim.q_max, lim.v_max, cfg.a_max,
+                                  cfg.j_max, dt)
     names = {int(s): s.label for s in Status}
     counts = {names[int(s)]: int(n) for s, n in zip(*np.unique(status, return_counts=True))}
     return {

@@ -33,6 +33,7 @@ from robot.safety import Status
 from robot.sim import SimWorld
 from robot.teleop import TeleopConfig
 from scenarios import teleop_script as script
+from scenarios.report import limit_violations
 
 
 @dataclass
@@ -161,14 +162,9 @@ def teleop_metrics(node: ControllerNode, frames_log: list, tcp_log: list,
     DDQ = np.array([r[2] for r in node.ticks_log])
     status = np.array([r[3] for r in node.ticks_log])
     engaged = np.array([r[4] for r in node.ticks_log])
-    jerk = np.diff(DDQ, axis=0) / ctl.dt_s
     lim = arm.limits
-    violations = {
-        "position": int(np.sum((Q < lim.q_min) | (Q > lim.q_max))),
-        "velocity": int(np.sum(np.abs(DQ) > lim.v_max * (1 + 1e-9))),
-        "acceleration": int(np.sum(np.abs(DDQ) > ctl.a_max * (1 + 1e-9))),
-        "jerk": int(np.sum(np.abs(jerk) > ctl.j_max * (1 + 1e-6))),
-    }
+    violations = limit_violations(Q, DQ, DDQ, lim.q_min, lim.q_max, lim.v_max, ctl.a_max,
+                                  ctl.j_max, ctl.dt_s)
     tcp_t = np.array([r[0] for r in tcp_log]) / 1e9
     tcp = np.array([r[1] for r in tcp_log])
     track = _tracking(frames_log, tcp_t, tcp, engaged, T, cfg.scale)
