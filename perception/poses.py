@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.human import Anthropometry, ArmPose, BodyPose, Operator
-from perception.scene import Camera
+from perception.scene import FLOOR_Z, Camera
 
 
 def face_pronation(op: Operator, pose: BodyPose, side: str, eye_world: np.ndarray) -> float:
@@ -55,7 +55,7 @@ def sample_front(rng: np.random.Generator, resolution: str, operator: Operator |
                       rng.uniform(0.0, 1.9)])
         return ArmPose(q, 0.0, "palm" if rng.random() < 0.5 else "fist")
 
-    pose = BodyPose(np.array([x, rng.uniform(-0.15, 0.15), 0.0]), heading,
+    pose = BodyPose(np.array([x, rng.uniform(-0.15, 0.15), FLOOR_Z]), heading,
                     float(rng.uniform(-0.2, 0.2)), arm(), arm())
     eye = cam.T_world_camera[:3, 3]
     for side in ("left", "right"):

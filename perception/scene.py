@@ -21,6 +21,10 @@ from perception.human import BodyPose, HandTruth, Operator
 from perception.noise import TofNoise, apply_noise
 from perception.raycast import Box, Capsule, Plane, Primitive, Sphere, render
 
+# The world is the robot's base frame (DESIGN.md): the robot stands on its table,
+# whose top is z = 0, and the operator on the floor 0.75 m below it.
+FLOOR_Z = -0.75  # [m]
+
 RESOLUTIONS = {
     "224x171": (224, 171, 62.0, 45.0),
     "320x240": (320, 240, 57.0, 43.0),
@@ -46,15 +50,16 @@ class Camera:
     @classmethod
     def front(cls, resolution: str = "224x171", operator_x: float = 1.9,
               height: float = 1.3, look_at_z: float = 1.25) -> Camera:
-        eye = np.array([0.25, 0.0, height])
-        return cls(intrinsics_for(resolution), look_at(eye, np.array([operator_x, 0.0, look_at_z])))
+        eye = np.array([0.25, 0.0, FLOOR_Z + height])  # heights above the floor
+        return cls(intrinsics_for(resolution),
+                   look_at(eye, np.array([operator_x, 0.0, FLOOR_Z + look_at_z])))
 
     @classmethod
     def top(cls, resolution: str = "224x171", operator_x: float = 1.45,
             height: float = 2.9) -> Camera:
-        eye = np.array([operator_x - 0.25, 0.0, height])
+        eye = np.array([operator_x - 0.25, 0.0, FLOOR_Z + height])
         return cls(intrinsics_for(resolution),
-                   look_at(eye, np.array([operator_x - 0.3, 0.0, 0.0]), up=(-1.0, 0.0, 0.0)))
+                   look_at(eye, np.array([operator_x - 0.3, 0.0, FLOOR_Z]), up=(-1.0, 0.0, 0.0)))
 
 
 @dataclass
@@ -63,7 +68,7 @@ class SceneConfig:
 
     table: bool = True
     table_x: tuple[float, float] = (0.3, 1.2)  # [m] the table spans x in world
-    table_height: float = 0.75
+    table_top_z: float = 0.0  # [m] the robot's table (world = robot base frame)
     noise: TofNoise = field(default_factory=TofNoise)
 
 
@@ -113,7 +118,7 @@ class SceneRenderer:
         cfg = self.config
         if cfg.table:
             x0, x1 = cfg.table_x
-            self.static.append(Box(np.array([(x0 + x1) / 2, 0.0, cfg.table_height - 0.02]),
+            self.static.append(Box(np.array([(x0 + x1) / 2, 0.0, cfg.table_top_z - 0.02]),
                                    np.eye(3), np.array([(x1 - x0) / 2, 0.6, 0.02]), 0.6))
         self._floor = True
 
@@ -125,10 +130,10 @@ class SceneRenderer:
         prims_w = body + self.static
         labels = labels + ["table"] * len(self.static) + ["floor"]
         prims = [_to_camera(p, self._T_cw) for p in prims_w]
-        # the floor z = 0 as a plane in the camera frame: n_c . x = offset
+        # the floor z = FLOOR_Z as a plane in the camera frame: n_c . x = offset
         R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]
         n_c = R @ np.array([0.0, 0.0, 1.0])
-        prims.append(Plane(-n_c, float(-(n_c @ t)), 0.3))
+        prims.append(Plane(-n_c, float(-(n_c @ t) - FLOOR_Z), 0.3))
         k = self.camera.intrinsics
         depth, cos_i, index = render(prims, k, self._rays)
         noisy = apply_noise(depth, cos_i, self.config.noise, rng)

@@ -14,7 +14,7 @@ import numpy as np
 
 from perception.human import Anthropometry, ArmPose, BodyPose, Operator
 from perception.poses import face_pronation
-from perception.scene import Camera
+from perception.scene import FLOOR_Z, Camera
 
 OPERATOR_X = 1.85  # [m] world x of the operator (camera at x = 0.25: 1.6 m away)
 
@@ -43,7 +43,7 @@ def teleop_pose(t: float, op: Operator, camera: Camera, period_s: float = 20.0) 
         fist = 10.0 <= u < 13.0 or 16.0 <= u < 17.0
         right = ArmPose(q, 0.0, "fist" if fist else "palm")
         label = "hold" if fist else "follow"
-    pose = BodyPose(np.array([OPERATOR_X, 0.0, 0.0]), np.pi, 0.0, rest, right)
+    pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi, 0.0, rest, right)
     eye = camera.T_world_camera[:3, 3]
     pose.right.pronation = face_pronation(op, pose, "right", eye)
     return ScriptFrame(t, pose, pose.right.posture, label)

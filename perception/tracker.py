@@ -39,7 +39,8 @@ class TrackerConfig:
 
     near_m: float = 0.2  # depth band [m]
     far_m: float = 3.5
-    floor_margin_m: float = 0.04  # ignore points this close to the floor (world z)
+    floor_z_m: float = -0.75  # [m] world height of the floor (the robot's table top is 0)
+    floor_margin_m: float = 0.04  # ignore points this close to the floor
     bg_margin_m: float = 0.06  # foreground = nearer than the background by this much
     target_nodes: int = 2500  # the grid stride is chosen to give about this many body nodes
     cut_m: float = 0.10  # edges longer than this are cut
@@ -133,7 +134,7 @@ class HandTracker:
             key = tuple(np.round(T[2, :], 9))
             if key != self._up_key:  # world z per unit depth along each pixel's ray
                 self._ray_up, self._up_key = self._rays @ T[2, :3], key
-            fg &= d * self._ray_up + T[2, 3] > cfg.floor_margin_m
+            fg &= d * self._ray_up + T[2, 3] > cfg.floor_z_m + cfg.floor_margin_m
         if self.background is not None and self.background.shape == d.shape:
             bg = self.background
             fg &= (bg <= 0) | (d < bg - cfg.bg_margin_m)
@@ -160,9 +161,9 @@ class HandTracker:
         grid_fg = fg[::stride, ::stride]
         grid_pts = self._rays[::stride, ::stride] * depth_s[::stride, ::stride, None]
         up = frame.up_camera
-        height = grid_pts @ up  # world height (z) of each grid cell, up to the camera height
+        height = grid_pts @ up  # height of each grid cell above the floor, up to the camera's
         if frame.frame_id != "camera":
-            height = height + frame.T_world_camera[2, 3]
+            height = height + frame.T_world_camera[2, 3] - cfg.floor_z_m
         lateral_axis = self._lateral_axis(frame, up)
         lat_grid = grid_pts @ lateral_axis
         # the body: the largest 2-D connected part of the foreground; head: its highest

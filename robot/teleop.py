@@ -46,8 +46,8 @@ class TeleopConfig:
     engage_max_step_m: float = 0.04  # the engaging palms must hold this still (per frame)
     filter_min_cutoff_hz: float = 1.0  # One Euro filter on the hand centre (0: off)
     filter_beta: float = 4.0
-    engage_min_z_m: float = 1.0  # [m] world height the palm must be raised to (a relaxed,
-    # hanging hand is an open hand too, at ~0.8 m: it must not engage)
+    engage_min_z_m: float = 0.25  # [m] world height (above the robot's table top) the palm
+    # must be raised to: a relaxed, hanging hand is an open hand too, at about table height
 
 
 class Decision(NamedTuple):

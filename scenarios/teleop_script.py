@@ -22,7 +22,7 @@ import numpy as np
 
 from perception.human import ArmPose, BodyPose, Operator
 from perception.poses import face_pronation
-from perception.scene import Camera
+from perception.scene import FLOOR_Z, Camera
 from perception.scripts import OPERATOR_X
 
 DURATION_S = 24.0
@@ -77,6 +77,6 @@ def moment(t: float, op: Operator, camera: Camera) -> Moment:
     if PERCEPTION_DOWN[0] <= t < PERCEPTION_DOWN[1]:
         phase = "perception_down"
     rest = ArmPose(np.array([0.1, 0.15, 0.0, 0.3]), 0.0, "palm")
-    pose = BodyPose(np.array([OPERATOR_X, 0.0, 0.0]), np.pi, 0.0, rest, ArmPose(q, 0.0, posture))
+    pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi, 0.0, rest, ArmPose(q, 0.0, posture))
     pose.right.pronation = face_pronation(op, pose, "right", camera.T_world_camera[:3, 3])
     return Moment(pose, posture, phase, in_view)
