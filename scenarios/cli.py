@@ -80,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     from scenarios.cli_perception import (
         add_export_command,
         add_perception_commands,
+        add_gesture_folder_commands,
         add_teleop_command,
     )
 
@@ -90,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_perception_commands(sub, ev_sub, tr_sub)
     add_export_command(sub)
     add_teleop_command(sub)
+    add_gesture_folder_commands(sub, tr_sub)
     return parser
 
 

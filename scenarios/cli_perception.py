@@ -156,6 +156,10 @@ def _eval_perception(args: argparse.Namespace) -> int:
 
 
 def _eval_gestures(args: argparse.Namespace) -> int:
+    if args.model:
+        if not args.data:
+            raise GesturearmError("eval gestures --model needs --data DIR (a labelled folder)")
+        return _eval_gestures_folder(args)
     from perception.eval_gestures import evaluate, markdown
     from scenarios.report import write_results
 
@@ -258,8 +262,9 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
                             "UTKinect skeletons with persons held out.")
     e.add_argument("--json", required=True)
     e.add_argument("--quick", action="store_true")
-    e.add_argument("--data", default=None, help="folder with msrc12/ and utkinect/ "
-                   "(default: ../shared/data next to the project)")
+    e.add_argument("--data", default=None, help="with --model: a labelled folder; else the folder "
+                   "with msrc12/ and utkinect/ (default: ../shared/data next to the project)")
+    e.add_argument("--model", default=None, help="a model from `train gestures`: evaluate it on --data")
     e.set_defaults(func=_eval_gestures)
 
     e = eval_sub.add_parser("posture", help="accuracy of a posture model on a folder",
@@ -324,3 +329,58 @@ def add_teleop_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--realtime", action="store_true", help="separate processes, wall clock, Zenoh")
     p.add_argument("--video", action="store_true", help="also write teleop.mp4")
     p.set_defaults(func=_teleop)
+
+
+def _import(args: argparse.Namespace) -> int:
+    from perception.gesture_folder import import_msrc12, import_utkinect
+
+    fn = import_msrc12 if args.dataset == "msrc12" else import_utkinect
+    src = Path(args.src)
+    if not src.is_dir():
+        raise GesturearmError(f"no {args.dataset} folder at {src}")
+    n = fn(src, Path(args.dst))
+    print(json.dumps({"dataset": args.dataset, "dst": args.dst, "segments": n}))
+    return 0
+
+
+def _train_gestures(args: argparse.Namespace) -> int:
+    from perception.gesture_folder import read_folder
+    from perception.gesture_model import GestureModel
+
+    recs = read_folder(Path(args.data))
+    model = GestureModel(window_s=args.window).fit(recs, progress=lambda it: _progress(it, "recordings"))
+    model.meta["data"] = str(args.data)
+    model.save(Path(args.out))
+    print(json.dumps({"model": args.out, "classes": model.classes, **model.meta}))
+    return 0
+
+
+def _eval_gestures_folder(args: argparse.Namespace) -> int:
+    from perception.gesture_folder import read_folder
+    from perception.gesture_model import GestureModel, evaluate_folder
+
+    model = GestureModel.load(Path(args.model))
+    res = evaluate_folder(model, read_folder(Path(args.data)))
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(res, indent=2))
+    print(json.dumps({k: res[k] for k in ("frame_accuracy", "segment_accuracy", "segments")}))
+    return 0
+
+
+def add_gesture_folder_commands(sub, train_sub) -> None:
+    """`import msrc12|utkinect SRC DST` and `train gestures`."""
+    p = sub.add_parser("import", help="convert shared Kinect recordings into the gesture folder format",
+                       description="Writes one skeleton CSV per recording (t_s, <joint>_x/_y/_z) "
+                       "and labels.csv (file,start_s,end_s,label). MSRC-12 segments span 0.9 s "
+                       "before to 0.4 s after each tagged action point; UTKinect uses its ranges.")
+    p.add_argument("dataset", choices=["msrc12", "utkinect"])
+    p.add_argument("src")
+    p.add_argument("dst")
+    p.set_defaults(func=_import)
+    t = train_sub.add_parser("gestures", help="learn a gesture vocabulary from a labelled folder",
+                             description="DIR: labels.csv + skeleton CSVs (see README). Saves the "
+                             "model with its feature version and class names.")
+    t.add_argument("--data", required=True)
+    t.add_argument("--out", required=True)
+    t.add_argument("--window", type=float, default=1.3, help="window length [s] (default 1.3)")
+    t.set_defaults(func=_train_gestures)
