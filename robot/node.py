@@ -33,6 +33,7 @@ from bridge.messages import HandState, RobotCommand, RobotState
 from bridge.transport import Node, TransportConfig
 from robot.controller import Controller, ControllerConfig, Tick
 from robot.model import ArmModel
+from robot.proximity import ProximityConfig, ProximityMonitor
 from robot.safety import Status
 from robot.teleop import Decision, TeleopConfig, TeleopPolicy
 
@@ -48,6 +49,8 @@ class ControllerNodeConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     teleop: TeleopConfig = field(default_factory=TeleopConfig)
     perception_node: str = "perception"  # whose liveliness token to watch
+    proximity: ProximityConfig = field(default_factory=ProximityConfig)
+    proximity_period_ticks: int = 10  # the separation is re-checked every 10 ms
     state_period_ticks: int = 20  # RobotState at 50 Hz with a 1 ms tick
     record: bool = True  # keep the commanded trajectory (for tests and reports)
 
@@ -70,6 +73,8 @@ class ControllerNode:
         q0 = self.arm.q_home()
         self.controller = Controller(self.arm, q0, cfg.controller)
         self.policy = TeleopPolicy(cfg.teleop)
+        self.proximity = ProximityMonitor(self.arm, cfg.proximity)
+        self.min_hand_distance_m = np.inf  # over the run
         self.world = world
         if world is not None:
             world.reset_arm(q0, cfg.controller.gripper_open)
@@ -99,7 +104,8 @@ class ControllerNode:
             self._own_node = True
         if self.node is not None:
             keys = self.node.keys
-            self.node.subscribe(keys.hand(cfg.teleop.side), self.hand_inbox, self._enqueue)
+            for side in ("left", "right"):  # the steering hand, and both for proximity
+                self.node.subscribe(keys.hand(side), self.hand_inbox, self._enqueue)
             self.node.subscribe(keys.robot_command, self.command_inbox, self._enqueue)
             self.node.watch_alive(cfg.perception_node,
                                   lambda up: self._enqueue("", AliveChange(up)))
@@ -140,6 +146,7 @@ class ControllerNode:
     def deliver(self, item: object, rx_ns: int) -> None:
         """Apply one input received at `rx_ns` (node clock)."""
         if isinstance(item, HandState):
+            self.proximity.on_hand(item, rx_ns)
             tcp_now = self.arm.fk(self._q_cmd)
             self._apply(self.policy.on_hand(item, rx_ns, tcp_now), item.stamp_ns)
         elif isinstance(item, RobotCommand):
@@ -174,6 +181,9 @@ class ControllerNode:
         """One control tick at `now_ns` (node clock)."""
         self._now_ns = now_ns
         self._apply(self.policy.check(now_ns), 0)
+        if self.ticks % self.config.proximity_period_ticks == 0:
+            self.controller.set_speed_scale(self.proximity.scale(self._q_cmd, now_ns))
+            self.min_hand_distance_m = min(self.min_hand_distance_m, self.proximity.min_distance_m)
         tick = self.controller.step(now_ns)
         if self.world is not None:
             self.world.command(tick.q, tick.dq, tick.finger)

@@ -185,6 +185,8 @@ def teleop_metrics(node: ControllerNode, frames_log: list, tcp_log: list,
                           "p99": round(float(np.percentile(per_ms, 99)), 2)},
         "latency_ms": "measured in --realtime mode (separate processes over Zenoh)",
         "dropped_messages": dict(node.hand_inbox.dropped),
+        "min_hand_robot_distance_m": (round(float(node.min_hand_distance_m), 3)
+                                      if np.isfinite(node.min_hand_distance_m) else None),
     }
 
 
@@ -327,6 +329,8 @@ def report_md(metrics: dict, cfg: TeleopRunConfig) -> str:
              f"x{cfg.scale:g}, while engaged); by hand speed: {metrics['tracking_by_speed']}",
              f"- stop time (disengage to rest): {metrics['stop_time_ms']}",
              f"- limit violations: {metrics['limit_violations']}",
+             f"- closest hand to the arm's surface: {metrics['min_hand_robot_distance_m']} m "
+             f"(slow-down from 0.5 m, standstill at 0.15 m)",
              f"- perception per frame: {metrics['perception_ms']} ms", "",
              "| event | expected | recognised | acted |", "| --- | --- | --- | --- |"]
     for k, v in metrics["gesture_actions"].items():

@@ -6,6 +6,7 @@ import socket
 import time
 
 import numpy as np
+import pytest
 
 from bridge.messages import HandState
 from bridge.recording import Recorder, read_records, replay
@@ -33,7 +34,7 @@ def script() -> list[HandState]:
         msgs.append(HandState(t, seq, "right", True, tuple(centre), (0, 0, 0, 1.0), posture,
                               0.95, 0.95))
 
-    h0 = np.array([0.1, 0.2, 1.2])
+    h0 = np.array([1.6, 0.1, 0.45])  # across the table, 1 m from the arm: no proximity slow-down
     for _ in range(4):
         add(h0)
     for k in range(1, 31):  # 1 s, +10 cm in x at 0.1 m/s
@@ -146,3 +147,19 @@ def test_record_then_replay_drives_the_same_joint_trajectory():
     assert a.shape == b.shape and a.shape[0] > 3000
     assert np.array_equal(a, b)  # bit for bit
     assert np.ptp(a[:, :7], axis=0).max() > 0.05  # and the arm did move
+
+
+def test_a_hand_near_the_arm_slows_it_and_a_hand_on_it_stops_it():
+    node = ControllerNode(connect=False)
+    tcp = node.arm.fk(node.arm.q_home()).translation
+    far = HandState(T0, 1, "left", True, tuple(tcp + [1.0, 0, 0]), (0, 0, 0, 1.0), "fist", 0.9, 0.9)
+    node.run_lockstep([far], tail_s=0.05)
+    assert node.controller.speed_scale == 1.0
+    for i, d in enumerate((0.40, 0.20), start=2):  # [m] from the TCP, minus the arm's radius
+        near = HandState(T0 + i * 100 * MS, i, "left", True, tuple(tcp + [d, 0, 0]),
+                         (0, 0, 0, 1.0), "fist", 0.9, 0.9)
+        node.run_lockstep([near], tail_s=0.05)
+        expected = np.clip((d - 0.07 - 0.15) / (0.50 - 0.15), 0, 1)
+        assert node.controller.speed_scale == pytest.approx(expected, abs=1e-6)
+    assert node.controller.speed_scale == 0.0  # 0.20 - 0.07 < 0.15: standstill
+    assert node.min_hand_distance_m == pytest.approx(0.13, abs=1e-6)
