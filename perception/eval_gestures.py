@@ -96,14 +96,29 @@ def real(data_root: Path) -> dict:
     return out
 
 
+def assembly(quick: bool = False) -> dict:
+    """k-means (K = 20) + one discrete HMM per gesture, operators held out (skeleton level)."""
+    from perception.assembly_hmm import AssemblyClassifier, confusion
+    from perception.assembly_motion import operator_performances
+
+    n_train, n_test = (4, 3) if quick else (12, 10)
+    train = [p for o in range(n_train) for p in operator_performances(o)]
+    test = [p for o in range(100, 100 + n_test) for p in operator_performances(o)]
+    res = confusion(AssemblyClassifier().fit(train), test)
+    res["operators"] = {"train": n_train, "test": n_test}
+    res["level"] = "routes from the body model's joints + 5 mm noise, not yet from top-view depth"
+    return res
+
+
 def evaluate(data_root: Path, quick: bool = False) -> dict:
     fs = five_state(quick)
     r = real(data_root)
+    asm = assembly(quick)
     return {"five_state": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
             "ms_per_frame": fs["ms_per_frame"], "five_state_operators": fs["operators"],
             "real": {k: (v["accuracy"] if isinstance(v, dict) else v) for k, v in r.items()},
             "real_detail": r,
-            "assembly": "not built yet (k-means + HMM on the route feature: issue 5)"}
+            "assembly": asm}
 
 
 def markdown(res: dict) -> str:
@@ -116,5 +131,9 @@ def markdown(res: dict) -> str:
     lines += ["", "| real data (persons held out) | accuracy |", "| --- | --- |"]
     for k, v in res["real"].items():
         lines.append(f"| {k} | {v} |")
+    a = res["assembly"]
+    lines += ["", f"assembly (k-means + HMM, operators held out, {a['level']}): accuracy {a['accuracy']}",
+              "", "| gesture | recall | precision |", "| --- | --- | --- |"]
+    lines += [f"| {g} | {a['recall'][g]} | {a['precision'][g]} |" for g in a["recall"]]
     lines.append(f"\nfive-state classification: {res['ms_per_frame']['p50']} ms per frame (p50)\n")
     return "\n".join(lines)

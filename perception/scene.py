@@ -122,6 +122,16 @@ class SceneRenderer:
                                    np.eye(3), np.array([(x1 - x0) / 2, 0.6, 0.02]), 0.6))
         self._floor = True
 
+    def render_background(self, n: int = 5, rng: np.random.Generator | None = None) -> list[np.ndarray]:
+        """Depth images of the scene without the operator (to learn a background model)."""
+        rng = rng or np.random.default_rng(1)
+        prims = [_to_camera(p, self._T_cw) for p in self.static]
+        R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]
+        n_c = R @ np.array([0.0, 0.0, 1.0])
+        prims.append(Plane(-n_c, float(-(n_c @ t) - FLOOR_Z), 0.3))
+        depth, cos_i, _ = render(prims, self.camera.intrinsics, self._rays)
+        return [apply_noise(depth, cos_i, self.config.noise, rng) for _ in range(n)]
+
     def render(self, operator: Operator, pose: BodyPose, stamp_ns: int = 0,
                rng: np.random.Generator | None = None) -> RenderedFrame:
         """Depth + amplitude of the scene with `operator` in `pose`, plus ground truth."""

@@ -87,3 +87,19 @@ def test_utkinect_arm_actions_across_persons():
     segs = [s for s in read_utkinect(UTK) if s.label in ("waveHands", "push", "pull", "clapHands")]
     r = cross_person(segs, {"s08", "s09", "s10"})
     assert r["accuracy"] >= 0.8
+
+
+def test_assembly_gestures_by_kmeans_and_hmms_on_operators_never_seen():
+    from perception.assembly_hmm import AssemblyClassifier, confusion
+    from perception.assembly_motion import GESTURES, operator_performances
+
+    train = [p for o in range(5) for p in operator_performances(o, repeats=3)]
+    test = [p for o in range(400, 403) for p in operator_performances(o, repeats=2)]
+    clf = AssemblyClassifier().fit(train)
+    r = confusion(clf, test)
+    assert r["accuracy"] >= 0.9
+    assert set(r["recall"]) == set(GESTURES)
+    # random route features are rejected, not forced into a gesture
+    rng = np.random.default_rng(0)
+    label, _ = clf.classify(rng.normal(0, 0.3, (40, 36)))
+    assert label == "none"

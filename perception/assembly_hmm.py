@@ -1,0 +1,75 @@
+"""The assembly seed's classifier: route features -> k-means symbols -> one discrete HMM per gesture.
+
+Each frame's 36-number feature (two head->hand routes, 6 points each) is
+quantised by k-means (K = 20) into a symbol; one CategoricalHMM per gesture
+(hmmlearn) scores a window of symbols; the best gesture wins unless its
+log-likelihood per frame is below the rejection threshold (then "none"),
+set from the training performances.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from hmmlearn.hmm import CategoricalHMM
+from sklearn.cluster import KMeans
+
+from perception.assembly_motion import GESTURES
+
+
+class AssemblyClassifier:
+    """k-means + per-gesture discrete HMMs."""
+
+    def __init__(self, k: int = 20, states: int = 4, seed: int = 0):
+        self.k, self.states, self.seed = k, states, seed
+
+    def fit(self, performances: list[tuple[str, np.ndarray]]) -> AssemblyClassifier:
+        X = np.vstack([f for _, f in performances])
+        self.km = KMeans(self.k, n_init=4, random_state=self.seed).fit(X)
+        self.hmms: dict[str, CategoricalHMM] = {}
+        scores = []
+        for g in GESTURES:
+            seqs = [self.km.predict(f) for lab, f in performances if lab == g]
+            if not seqs:
+                continue
+            m = CategoricalHMM(self.states, n_features=self.k, n_iter=60, random_state=self.seed,
+                               init_params="ste", emissionprob_prior=1.01)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                m.fit(np.concatenate(seqs)[:, None], [len(s) for s in seqs])
+            self.hmms[g] = m
+        for lab, f in performances:
+            scores.append(self._score(self.km.predict(f))[lab])
+        # reject a window scoring below every training performance's own model, with margin
+        self.reject_per_frame = float(np.percentile(scores, 1)) - 0.5
+        return self
+
+    def _score(self, symbols: np.ndarray) -> dict[str, float]:
+        out = {}
+        for g, m in self.hmms.items():
+            try:
+                out[g] = float(m.score(symbols[:, None])) / max(len(symbols), 1)
+            except ValueError:
+                out[g] = -np.inf
+        return out
+
+    def classify(self, features: np.ndarray) -> tuple[str, dict[str, float]]:
+        """The gesture of a window of frames (or "none"), with per-frame log-likelihoods."""
+        s = self._score(self.km.predict(features))
+        best = max(s, key=s.get)
+        return (best if s[best] >= self.reject_per_frame else "none"), s
+
+
+def confusion(clf: AssemblyClassifier, performances) -> dict:
+    """Confusion matrix, accuracy, recall and precision per gesture (seed 3's Table 1)."""
+    labels = list(GESTURES) + ["none"]
+    M = np.zeros((len(GESTURES), len(labels)), int)
+    for g, f in performances:
+        pred, _ = clf.classify(f)
+        M[GESTURES.index(g), labels.index(pred)] += 1
+    recall = {g: round(float(M[i, i] / M[i].sum()), 4) for i, g in enumerate(GESTURES)}
+    precision = {g: round(float(M[i, i] / max(M[:, i].sum(), 1)), 4) for i, g in enumerate(GESTURES)}
+    return {"accuracy": round(float(np.trace(M[:, :len(GESTURES)]) / M.sum()), 4),
+            "recall": recall, "precision": precision,
+            "confusion": {"rows": list(GESTURES), "cols": labels, "counts": M.tolist()}}
