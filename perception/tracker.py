@@ -73,7 +73,12 @@ class Hand:
     confidence: float = 0.0
     posture: str = "unknown"
     posture_confidence: float = 0.0
-    connected: bool = True  # False: a near blob cut off from the body (hand before the torso)
+    connected: bool = True  # False: found by depth in front of the torso, not at a branch end
+    p_surface: np.ndarray | None = None  # centroid of the visible surface (before the offset)
+    tip: np.ndarray | None = None  # the branch end the hand was grown from (camera frame)
+    forearm_axis: np.ndarray | None = None  # unit vector from the hand toward the forearm
+    d_head: float = -np.inf  # geodesic distance of the tip from the head [m] (branch ends)
+    priority: int = 0  # 1: found in front of the torso (preferred over branch ends)
 
 
 @dataclass
@@ -251,7 +256,7 @@ class HandTracker:
             cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len,
                                             d_tip=d_tips[ext_row[e]])
             if cand_hand is not None:
-                cand_hand.d_head = float(d_head[e])  # type: ignore[attr-defined]
+                cand_hand.d_head = float(d_head[e])
             self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
                                float(d_head[e]), getattr(self, "_why", "")))
             if cand_hand is not None:
@@ -284,7 +289,7 @@ class HandTracker:
                 tip = int(nodes[np.argmin(graph.points[nodes, 2])])
                 overlapping = [h for h in candidates if np.any(near_px[h.pixels])]
                 if np.isfinite(d_head[tip]) and any(
-                        getattr(h, "d_head", -np.inf) >= d_head[tip] - 0.05 for h in overlapping):
+                        h.d_head >= d_head[tip] - 0.05 for h in overlapping):
                     continue  # a branch runs on beyond this part: its end is the hand
                 region = np.zeros(graph.n, bool)
                 region[nodes] = True
@@ -298,14 +303,14 @@ class HandTracker:
                 candidates = [h for h in candidates
                               if np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.10
                               and not np.any(near_px[h.pixels])]
-                cand_hand.priority = 1  # type: ignore[attr-defined]
+                cand_hand.priority = 1
                 cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
                                                np.array([1, 0]))
                 candidates.append(cand_hand)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
         # blobs cut off before the body first, then by how far along the body they are
-        candidates.sort(key=lambda h: -getattr(h, "priority", 0))
+        candidates.sort(key=lambda h: -h.priority)
         chosen: list[Hand] = []
         for h in candidates:
             if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10 for c in chosen):
@@ -475,10 +480,7 @@ class HandTracker:
         conf = float(np.clip(area / 0.004, 0.2, 1.0))
         hand = Hand("", True, centroid.copy(), centroid.copy(), R, R, np.zeros((6, 3)), (rr, cc),
                     area, conf, connected=connected)
-        hand.p_surface = centroid  # type: ignore[attr-defined]
-        hand.relief_m = float(np.sqrt(max(evals[0], 0.0)))  # type: ignore[attr-defined]
-        hand.tip = tip_p  # type: ignore[attr-defined]
-        hand.forearm_axis = axis  # type: ignore[attr-defined]
+        hand.p_surface, hand.tip, hand.forearm_axis = centroid, tip_p, axis
         return hand
 
     def _route(self, frame, graph: BodyGraph, pred: np.ndarray, tip: int, head: int) -> np.ndarray:
@@ -536,7 +538,7 @@ def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.014) -> 
     """
     if not hand.detected:
         return
-    p = hand.p_surface if hasattr(hand, "p_surface") else hand.p_camera
+    p = hand.p_surface if hand.p_surface is not None else hand.p_camera
     if posture == "palm":
         bias = palm_bias_m
     else:
