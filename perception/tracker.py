@@ -210,10 +210,14 @@ class HandTracker:
         band_n = body & (np.abs(lat - lat_mid) < cfg.head_band_m)
         if not np.any(band_n):
             band_n = body
-        # the head must sit on the main body graph (not on a speck of flying pixels)
+        # the head: the top of the body near its lateral middle, on a part of the graph big
+        # enough not to be a speck of flying pixels. Seen from above, the depth jump at the
+        # neck cuts it off the body graph: Dijkstra then starts from the body node nearest
+        # to it, the gap counted as a straight segment.
         _, comp = graph.components()
-        main = comp == np.bincount(comp[body]).argmax() if np.any(body) else comp == 0
-        band_n &= main
+        sizes = np.bincount(comp)
+        main_c = int(np.bincount(comp[body]).argmax()) if np.any(body) else 0
+        band_n &= sizes[comp] >= 15
         if not np.any(band_n):
             return empty
         top = min(top, float(h_nodes[band_n].max()))
@@ -222,8 +226,15 @@ class HandTracker:
             return empty
         head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
         head_p = graph.points[head]
+        source, offset = head, 0.0
+        if comp[head] != main_c:
+            main_nodes = np.nonzero(comp == main_c)[0]
+            j = int(np.argmin(np.linalg.norm(graph.points[main_nodes] - head_p, axis=1)))
+            source = int(main_nodes[j])
+            offset = float(np.linalg.norm(graph.points[source] - head_p))
         keep = np.ones(graph.n, bool)
-        d_head, pred, _ = graph.distances(head, return_predecessors=True)
+        d_head, pred, _ = graph.distances(source, return_predecessors=True)
+        d_head = d_head + offset
         t3 = time.perf_counter()
         ms["dijkstra_head"] = (t3 - t2) * 1e3
         # extremities: local maxima of the distance from the head (no neighbour farther),
@@ -262,7 +273,8 @@ class HandTracker:
             if cand_hand is not None:
                 path = path_to(pred, e)
                 limb_points.append(graph.points[path])
-                cand_hand.route = sample_route(graph.points, path, 6)
+                chain = np.vstack([graph.points[path], head_p])  # tip ... source, head
+                cand_hand.route = sample_route(chain, np.arange(len(chain)), 6)
                 candidates.append(cand_hand)
         # parts well in front of the torso (an arm reaching toward the camera, a hand before
         # the chest): the geodesic route to them is cut or too short, so look for them by
