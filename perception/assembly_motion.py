@@ -57,14 +57,12 @@ def gesture_angles(g: str, rng: np.random.Generator, speed: float, amp: float, f
                 q[:, 2] += 0.5 * amp * np.sin(2 * np.pi * 1.8 * speed * t)
                 parts.append(q)
                 continue
-            parts.append(_segment(prev, nxt, durs[i] if not isinstance(keys[i], str) else durs[i]))
+            parts.append(_segment(prev, nxt, durs[i]))
             prev = nxt
         out.append(np.vstack(parts))
-    n = min(len(out[0]), len(out[1]))
     m = max(len(out[0]), len(out[1]))
     # pad the shorter arm with its last pose so both have the same length
     out = [np.vstack([o, np.repeat(o[-1:], m - len(o), 0)]) for o in out]
-    _ = n
     return out[0], out[1]
 
 

@@ -17,7 +17,13 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import PerceptionError
-from perception.skeleton import JOINTS, MSRC12_GESTURES
+from perception.skeleton import (
+    JOINTS,
+    MSRC12_GESTURES,
+    MSRC12_NAME,
+    msrc12_action_points_us,
+    read_utkinect_ranges,
+)
 
 REQUIRED = ("head", "shoulder_left", "shoulder_right", "elbow_left", "elbow_right", "wrist_left",
             "wrist_right", "hand_left", "hand_right")
@@ -107,13 +113,11 @@ def _read_skeleton(path: Path, segments) -> Recording:
 
 def import_msrc12(src: Path, dst: Path, before_s: float = 0.9, after_s: float = 0.4) -> int:
     """Convert the shared MSRC-12 subset into the folder format; returns the segment count."""
-    import re
-
     src, dst = Path(src), Path(dst)
     dst.mkdir(parents=True, exist_ok=True)
     rows = []
     for path in sorted(src.glob("*.csv")):
-        m = re.search(r"P\d+_\d+_(\d+)A?_p(\d+)\.csv$", path.name)
+        m = MSRC12_NAME.search(path.name)
         if not m or int(m.group(1)) not in MSRC12_GESTURES or not path.with_suffix(".tagstream").exists():
             continue
         data = np.loadtxt(path, ndmin=2)
@@ -122,10 +126,8 @@ def import_msrc12(src: Path, dst: Path, before_s: float = 0.9, after_s: float = 
         t_s = data[:, 0] / 1e6
         joints = data[:, 1:].reshape(-1, 20, 4)[:, :, :3]
         write_recording(dst, path.name, t_s, joints)
-        for line in path.with_suffix(".tagstream").read_text().splitlines()[1:]:
-            if ";" not in line:
-                continue
-            t_ap = (float(line.split(";")[0]) * 1000 + 24937.5) / 49875 / 1e6
+        for t_ap_us in msrc12_action_points_us(path.with_suffix(".tagstream")):
+            t_ap = t_ap_us / 1e6
             rows.append((path.name, round(t_ap - before_s, 4), round(t_ap + after_s, 4),
                          MSRC12_GESTURES[int(m.group(1))]))
     _write_labels(dst, rows)
@@ -134,24 +136,10 @@ def import_msrc12(src: Path, dst: Path, before_s: float = 0.9, after_s: float = 
 
 def import_utkinect(src: Path, dst: Path, fps: float = 30.0) -> int:
     """Convert the shared UTKinect joints and action labels into the folder format."""
-    from perception.skeleton import read_utkinect  # noqa: F401 - same label parser below
-    import re
-
     src, dst = Path(src), Path(dst)
     dst.mkdir(parents=True, exist_ok=True)
-    rows, current = [], None
-    ranges: dict[str, list] = {}
-    for line in (src / "actionLabel.txt").read_text().splitlines():
-        line = line.strip()
-        if re.fullmatch(r"s\d+_e\d+", line):
-            current = line
-            ranges[current] = []
-        elif current and ":" in line:
-            name, rng = line.split(":", 1)
-            parts = rng.split()
-            if len(parts) == 2 and all(p.isdigit() for p in parts):
-                ranges[current].append((name.strip(), int(parts[0]), int(parts[1])))
-    for seq, items in ranges.items():
+    rows = []
+    for seq, items in read_utkinect_ranges(src / "actionLabel.txt").items():
         path = src / f"joints_{seq}.txt"
         if not path.exists():
             continue

@@ -66,7 +66,13 @@ def skeleton_route(frame: np.ndarray, side: str, n: int = 6) -> np.ndarray:
 
 
 # -- MSRC-12 --------------------------------------------------------------------------------
-_MSRC = re.compile(r"P\d+_\d+_(\d+)A?_p(\d+)\.csv$")
+MSRC12_NAME = re.compile(r"P\d+_\d+_(\d+)A?_p(\d+)\.csv$")  # groups: gesture, person
+
+
+def msrc12_action_points_us(tagstream: Path) -> list[float]:
+    """The tagged action points of a MSRC-12 .tagstream, in the csv's microseconds."""
+    lines = [ln for ln in Path(tagstream).read_text().splitlines()[1:] if ";" in ln]
+    return [(float(ln.split(";")[0]) * 1000 + 24937.5) / 49875 for ln in lines]
 
 
 def read_msrc12(folder: Path, before_s: float = 0.9, after_s: float = 0.4) -> list[Segment]:
@@ -74,7 +80,7 @@ def read_msrc12(folder: Path, before_s: float = 0.9, after_s: float = 0.4) -> li
     folder = Path(folder)
     out = []
     for csv in sorted(folder.glob("*.csv")):
-        m = _MSRC.search(csv.name)
+        m = MSRC12_NAME.search(csv.name)
         if not m or int(m.group(1)) not in MSRC12_GESTURES:
             continue
         try:
@@ -88,10 +94,7 @@ def read_msrc12(folder: Path, before_s: float = 0.9, after_s: float = 0.4) -> li
         tags = csv.with_suffix(".tagstream")
         if not tags.exists():
             continue
-        lines = [ln for ln in tags.read_text().splitlines()[1:] if ";" in ln]
-        for line in lines:
-            tick = float(line.split(";")[0])
-            t_ap = (tick * 1000 + 24937.5) / 49875
+        for t_ap in msrc12_action_points_us(tags):
             sel = (t_us >= t_ap - before_s * 1e6) & (t_us <= t_ap + after_s * 1e6)
             seg = joints[sel]
             seg = seg[np.abs(seg).sum(axis=(1, 2)) > 0]  # frames with a skeleton
@@ -101,12 +104,11 @@ def read_msrc12(folder: Path, before_s: float = 0.9, after_s: float = 0.4) -> li
 
 
 # -- UTKinect --------------------------------------------------------------------------------
-def read_utkinect(folder: Path, labels_file: str = "actionLabel.txt") -> list[Segment]:
-    """One segment per labelled action range of every sequence."""
-    folder = Path(folder)
+def read_utkinect_ranges(label_path: Path) -> dict[str, list[tuple[str, int, int]]]:
+    """{sequence: [(action, first frame id, last frame id)]} of actionLabel.txt (NaN skipped)."""
     ranges: dict[str, list[tuple[str, int, int]]] = {}
     current = None
-    for line in (folder / labels_file).read_text().splitlines():
+    for line in Path(label_path).read_text().splitlines():
         line = line.strip()
         if re.fullmatch(r"s\d+_e\d+", line):
             current = line
@@ -116,6 +118,13 @@ def read_utkinect(folder: Path, labels_file: str = "actionLabel.txt") -> list[Se
             parts = rng.split()
             if len(parts) == 2 and all(p.lstrip("-").isdigit() for p in parts):
                 ranges[current].append((name.strip(), int(parts[0]), int(parts[1])))
+    return ranges
+
+
+def read_utkinect(folder: Path, labels_file: str = "actionLabel.txt") -> list[Segment]:
+    """One segment per labelled action range of every sequence."""
+    folder = Path(folder)
+    ranges = read_utkinect_ranges(folder / labels_file)
     out = []
     for seq, items in ranges.items():
         path = folder / f"joints_{seq}.txt"

@@ -24,10 +24,9 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-
-from perception.frame import DepthFrame
 from scipy.sparse.csgraph import dijkstra
 
+from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, path_to, sample_route
 
 HAND_REACH_M = 0.28  # [m] searched along a branch from its tip: the hand and some forearm

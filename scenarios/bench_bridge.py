@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -22,7 +21,7 @@ import numpy as np
 
 from bridge.inbox import Inbox
 from bridge.messages import HandState, decode, encode
-from bridge.transport import Node, TransportConfig
+from bridge.transport import Node, TransportConfig, free_tcp_port
 from scenarios.report import p50_p99, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,15 +54,9 @@ with Node("bench_pub", cfg) as node:
 """
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _spawn(rate: float, n: int, router_port: int | None = None,
            express: bool = True) -> tuple[subprocess.Popen, int]:
-    port = router_port or _free_port()
+    port = router_port or free_tcp_port()
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(port), str(rate), str(n), "1" if router_port else "0",
          "1" if express else "0"],
@@ -78,7 +71,7 @@ def _spawn(rate: float, n: int, router_port: int | None = None,
 
 
 def _start_router() -> tuple[subprocess.Popen, int]:
-    port = _free_port()
+    port = free_tcp_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "scenarios.cli", "router", "--listen", f"tcp/127.0.0.1:{port}",
          "--duration", "600"], cwd=ROOT, stdout=subprocess.PIPE, text=True,

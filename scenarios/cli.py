@@ -79,8 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from scenarios.cli_perception import (
         add_export_command,
-        add_perception_commands,
         add_gesture_folder_commands,
+        add_perception_commands,
         add_teleop_command,
     )
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -23,19 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bridge.transport import TransportConfig
+from bridge.transport import TransportConfig, free_tcp_port
 from robot.node import ControllerNode, ControllerNodeConfig
 from robot.sim import SimWorld
 from robot.teleop import TeleopConfig
 from scenarios import teleop_script as script
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) -> subprocess.Popen:
@@ -57,7 +50,7 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, scale: fl
     out_dir.mkdir(parents=True, exist_ok=True)
     default_posture_model()  # trained and cached once, before the clock starts
     model = str(cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}.joblib")
-    port = _free_port()
+    port = free_tcp_port()
     down0, down1 = script.PERCEPTION_DOWN
     first = _spawn_perception(port, 0.0, min(duration_s, down0), model)
     world = SimWorld()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import time
 
 import numpy as np
@@ -10,17 +9,11 @@ import pytest
 
 from bridge.messages import HandState
 from bridge.recording import Recorder, read_records, replay
-from bridge.transport import Node, TransportConfig
+from bridge.transport import Node, TransportConfig, free_tcp_port
 from robot.node import AliveChange, ControllerNode
 
 MS = 1_000_000
 T0 = 1_000_000 * MS  # an arbitrary capture clock origin [ns]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def script() -> list[HandState]:
@@ -102,7 +95,7 @@ def _tap(items, seen: list):
 
 
 def test_record_then_replay_drives_the_same_joint_trajectory():
-    port = _free_port()
+    port = free_tcp_port()
     cell = "rr"
     msgs = script()
     rec_path = None
@@ -128,7 +121,7 @@ def test_record_then_replay_drives_the_same_joint_trajectory():
     assert sum(r.schema == "HandState" for r in recs) == len(msgs)
     assert sum(r.schema == "" for r in recs) == 1
 
-    port2 = _free_port()
+    port2 = free_tcp_port()
     with Node("replay", TransportConfig(listen=[f"tcp/127.0.0.1:{port2}"], cell=cell)) as rp, \
             ControllerNode(transport=TransportConfig(connect=[f"tcp/127.0.0.1:{port2}"],
                                                      cell=cell)) as again:

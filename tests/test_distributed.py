@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import threading
@@ -19,7 +18,7 @@ import pytest
 
 from bridge.inbox import Inbox
 from bridge.messages import HandState
-from bridge.transport import Node, TransportConfig
+from bridge.transport import Node, TransportConfig, free_tcp_port
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = {**os.environ, "PYTHONPATH": ROOT}
@@ -47,19 +46,13 @@ with Node("perception", cfg) as node:
 """
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _popen(args, **kw) -> subprocess.Popen:
     return subprocess.Popen(args, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **kw)
 
 
 def test_router_path_delivers_hand_states_and_echo_prints_them():
-    port = _free_port()
+    port = free_tcp_port()
     ep = f"tcp/127.0.0.1:{port}"
     router = _popen(CLI + ["router", "--listen", ep, "--duration", "60"])
     procs = [router]
@@ -167,7 +160,7 @@ def test_two_hosts_over_veth_hand_states_arrive_and_a_cut_link_stops_the_arm(two
 
 
 def test_record_and_replay_commands_round_trip_a_session(tmp_path):
-    port, port2 = _free_port(), _free_port()
+    port, port2 = free_tcp_port(), free_tcp_port()
     ep, ep2 = f"tcp/127.0.0.1:{port}", f"tcp/127.0.0.1:{port2}"
     rec_file = tmp_path / "session.mcap"
     pub = _popen([sys.executable, "-c", PALMS, "peer", ep, "rc", "1.5"])
@@ -213,7 +206,7 @@ def test_replay_of_a_missing_or_damaged_file_is_a_clear_error(tmp_path):
 def test_controller_stops_when_perception_is_killed_and_waits_for_a_fresh_palm():
     from robot.node import ControllerNode
 
-    port = _free_port()
+    port = free_tcp_port()
     ep = f"tcp/127.0.0.1:{port}"
     pub = _popen([sys.executable, "-c", PALMS, "peer", ep, "kp", "30"])
     try:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -15,7 +14,7 @@ import pytest
 from bridge.inbox import Inbox
 from bridge.keys import Keys
 from bridge.messages import HandState
-from bridge.transport import Node, TransportConfig, TransportError
+from bridge.transport import Node, TransportConfig, TransportError, free_tcp_port
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -38,12 +37,6 @@ with Node("perception", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell=c
 """
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _wait(pred, timeout_s: float) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -55,7 +48,7 @@ def _wait(pred, timeout_s: float) -> bool:
 
 @pytest.fixture()
 def publisher():
-    port = _free_port()
+    port = free_tcp_port()
     proc = subprocess.Popen(
         [sys.executable, "-c", PUBLISHER, str(port), "200", "t1"], cwd=ROOT,
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
@@ -115,7 +108,7 @@ def test_bench_bridge_quick_run_writes_every_key(tmp_path):
 
 
 def test_a_json5_zenoh_config_file_is_applied_and_a_bad_one_is_named(tmp_path):
-    port = _free_port()
+    port = free_tcp_port()
     conf = tmp_path / "zenoh.json5"
     conf.write_text(
         "// a user's file: listen here, no multicast\n"
