@@ -35,7 +35,8 @@ class BodyGraph:
 
     def distances(self, sources, return_predecessors: bool = False, limit: float = np.inf):
         """Geodesic distances [m] from one or several source nodes (min over them);
-        nodes beyond `limit` are left at inf (much faster for a local search)."""
+        nodes beyond `limit` are left at inf (much faster for a local search).
+        """
         return dijkstra(self.matrix, directed=True, indices=sources, min_only=True,
                         return_predecessors=return_predecessors, limit=limit)
 
@@ -97,3 +98,84 @@ def sample_route(points: np.ndarray, path: np.ndarray, n: int = 6) -> np.ndarray
     s = np.concatenate([[0.0], np.cumsum(seg)])
     targets = s[-1] * np.arange(1, n + 1) / n
     return np.stack([np.interp(targets, s, p[:, k]) for k in range(3)], axis=1)
+
+
+def local_maxima(graph: BodyGraph, d: np.ndarray, min_dist_m: float, nms_m: float = 0.2,
+                 max_n: int = 7, max_candidates: int = 40) -> list[int]:
+    """Extremities: nodes no neighbour of which is farther (by `d`), at least `min_dist_m`
+    out, thinned so that none lies within `nms_m` (geodesic) of a farther one; farthest first.
+    Two Dijkstra-free passes plus one multi-source call, whatever the number of branches.
+    """
+    m = graph.matrix
+    finite = np.isfinite(d)
+    dv = np.where(finite, d, -1.0)
+    counts = np.diff(m.indptr)
+    nbr = dv[m.indices]
+    starts = m.indptr[:-1]
+    nbr_max = np.full(graph.n, -1.0)
+    has = counts > 0
+    if np.any(has):
+        nbr_max[has] = np.maximum.reduceat(nbr, starts[has])
+    cand = np.nonzero(finite & (dv >= nbr_max) & (dv >= min_dist_m))[0]
+    if len(cand) == 0:
+        return []
+    cand = cand[np.argsort(-dv[cand])][:max_candidates]
+    near = np.atleast_2d(dijkstra(m, directed=True, indices=cand, limit=nms_m))
+    taken: list[int] = []
+    suppressed = np.zeros(graph.n, bool)
+    for row, c in enumerate(cand):
+        if suppressed[c]:
+            continue
+        taken.append(int(c))
+        suppressed |= np.isfinite(near[row])
+        if len(taken) >= max_n:
+            break
+    return taken
+
+
+def bridge_components(graph: BodyGraph, root: int, max_gap_m: float = 0.25,
+                      min_size: int = 8) -> BodyGraph:
+    """Join the parts that depth jumps cut off the part holding `root` (seen from above:
+    the head above the shoulders, an arm below them) by one edge each, across the
+    smallest 3D gap, when it is below `max_gap_m`; parts under `min_size` nodes (flying
+    pixels) stay apart. Parts are joined nearest first, so a chain of parts is followed.
+    """
+    from scipy.spatial import cKDTree
+
+    n_c, comp = graph.components()
+    if n_c < 2:
+        return graph
+    sizes = np.bincount(comp, minlength=n_c)
+    joined = np.zeros(n_c, bool)
+    joined[comp[root]] = True
+    src, dst, w = [], [], []
+    pending = [c for c in range(n_c) if not joined[c] and sizes[c] >= min_size]
+    while pending:
+        tree = cKDTree(graph.points[joined[comp]])
+        in_idx = np.nonzero(joined[comp])[0]
+        best = None
+        for c in pending:
+            nodes = np.nonzero(comp == c)[0]
+            dist, j = tree.query(graph.points[nodes], k=1)
+            if best is None or dist.min() < best[0]:
+                best = (float(dist.min()), c, nodes, dist, j)
+        gap, c, nodes, dist, j = best
+        if gap > max_gap_m:
+            break
+        # every node about as near as the nearest gets its edge: one edge would route all
+        # paths through one point (the head joined at one shoulder only)
+        near = np.nonzero(dist < gap + 0.03)[0]
+        src += nodes[near].tolist()
+        dst += in_idx[j[near]].tolist()
+        w += np.maximum(dist[near], 1e-6).tolist()
+        joined[c] = True
+        pending.remove(c)
+    if not src:
+        return graph
+    m = graph.matrix.tocoo()
+    rows = np.concatenate([m.row, src, dst])
+    cols = np.concatenate([m.col, dst, src])
+    vals = np.concatenate([m.data, w, w])
+    mat = csr_matrix((vals, (rows, cols)), shape=m.shape)
+    mat.sort_indices()
+    return BodyGraph(graph.rows, graph.cols, graph.points, mat, graph.node_of, graph.stride)

@@ -133,12 +133,15 @@ class SceneRenderer:
         return [apply_noise(depth, cos_i, self.config.noise, rng) for _ in range(n)]
 
     def render(self, operator: Operator, pose: BodyPose, stamp_ns: int = 0,
-               rng: np.random.Generator | None = None) -> RenderedFrame:
-        """Depth + amplitude of the scene with `operator` in `pose`, plus ground truth."""
+               rng: np.random.Generator | None = None,
+               moving: list[Primitive] | None = None) -> RenderedFrame:
+        """Depth + amplitude of the scene with `operator` in `pose`, plus ground truth;
+        `moving`: world primitives of this frame only (the robot arm), labelled "robot"."""
         rng = rng or np.random.default_rng(0)
         body, truths, labels = operator.primitives(pose)
-        prims_w = body + self.static
-        labels = labels + ["table"] * len(self.static) + ["floor"]
+        moving = moving or []
+        prims_w = body + self.static + moving
+        labels = labels + ["table"] * len(self.static) + ["robot"] * len(moving) + ["floor"]
         prims = [_to_camera(p, self._T_cw) for p in prims_w]
         # the floor z = FLOOR_Z as a plane in the camera frame: n_c . x = offset
         R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]

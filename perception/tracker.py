@@ -27,7 +27,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from perception.frame import DepthFrame
-from perception.geodesic import BodyGraph, build_graph, path_to, sample_route
+from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
 
 HAND_REACH_M = 0.28  # [m] searched along a branch from its tip: the hand and some forearm
 
@@ -111,11 +111,18 @@ class HandTracker:
         self._ray_up = None
 
     def set_background(self, frames: list[np.ndarray]) -> None:
-        """Learn the static scene from depth images without the operator (per-pixel median)."""
-        stack = np.stack([np.where(f > 0, f, np.nan) for f in frames])
+        """Learn the static scene from depth images without the operator: the per-pixel
+        median of the median-filtered frames (filtered like every live frame), and a
+        margin per pixel of `bg_margin_m` plus 3 sigma of the depth noise at its range."""
+        stack = np.stack([cv2.medianBlur(np.nan_to_num(f, nan=0.0).astype(np.float32), 5)
+                          for f in frames])
+        stack = np.where(stack > 0, stack, np.nan)
         with np.errstate(all="ignore"):
             bg = np.nanmedian(stack, axis=0)
         self.background = np.where(np.isfinite(bg), bg, 0).astype(np.float32)
+        cfg = self.config
+        self._bg_limit = (self.background - cfg.bg_margin_m
+                          - 3.0 * cfg.noise_sigma_1m * self.background ** 2).astype(np.float32)
 
     def reset(self) -> None:
         """Forget the previous hands (a new sequence)."""
@@ -140,8 +147,7 @@ class HandTracker:
                 self._ray_up, self._up_key = self._rays @ T[2, :3], key
             fg &= d * self._ray_up + T[2, 3] > cfg.floor_z_m + cfg.floor_margin_m
         if self.background is not None and self.background.shape == d.shape:
-            bg = self.background
-            fg &= (bg <= 0) | (d < bg - cfg.bg_margin_m)
+            fg &= (self.background <= 0) | (d < self._bg_limit)
         return fg
 
     def update(self, frame: DepthFrame) -> TrackResult:
@@ -239,7 +245,7 @@ class HandTracker:
         # extremities: local maxima of the distance from the head (no neighbour farther),
         # at least `min_branch_m` out, thinned so that none lies within 0.2 m (geodesic)
         # of a farther one. Two Dijkstra calls in all, whatever the number of branches.
-        extremities = self._local_maxima(graph, d_head)
+        extremities = local_maxima(graph, d_head, cfg.min_branch_m, max_n=cfg.max_extremities)
         t4 = time.perf_counter()
         ms["extremities"] = (t4 - t3) * 1e3
         candidates = []
@@ -339,35 +345,6 @@ class HandTracker:
         ms["total"] = (time.perf_counter() - t0) * 1e3
         head_w = frame.to_world(head_p)
         return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
-
-    def _local_maxima(self, graph: BodyGraph, d: np.ndarray, nms_m: float = 0.2,
-                      max_candidates: int = 40) -> list[int]:
-        cfg = self.config
-        m = graph.matrix
-        finite = np.isfinite(d)
-        dv = np.where(finite, d, -1.0)
-        counts = np.diff(m.indptr)
-        nbr = dv[m.indices]
-        starts = m.indptr[:-1]
-        nbr_max = np.full(graph.n, -1.0)
-        has = counts > 0
-        if np.any(has):
-            nbr_max[has] = np.maximum.reduceat(nbr, starts[has])
-        cand = np.nonzero(finite & (dv >= nbr_max) & (dv >= cfg.min_branch_m))[0]
-        if len(cand) == 0:
-            return []
-        cand = cand[np.argsort(-dv[cand])][:max_candidates]
-        near = np.atleast_2d(dijkstra(m, directed=True, indices=cand, limit=nms_m))
-        taken: list[int] = []
-        suppressed = np.zeros(graph.n, bool)
-        for row, c in enumerate(cand):
-            if suppressed[c]:
-                continue
-            taken.append(int(c))
-            suppressed |= np.isfinite(near[row])
-            if len(taken) >= cfg.max_extremities:
-                break
-        return taken
 
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal)."""
