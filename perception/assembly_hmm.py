@@ -17,30 +17,59 @@ from sklearn.cluster import KMeans
 
 from perception.assembly_motion import GESTURES
 
+FEATURE_VERSION = 2  # 2: top-view depth routes in the operator's frame / head height
+
 
 class AssemblyClassifier:
     """k-means + per-gesture discrete HMMs."""
 
-    def __init__(self, k: int = 20, states: int = 4, seed: int = 0):
+    feature_version = FEATURE_VERSION
+
+    def __init__(self, k: int = 20, states: int = 4, seed: int = 0, left_to_right: bool = False,
+                 frames_per_state: float = 3.0):
         self.k, self.states, self.seed = k, states, seed
+        self.frames_per_state = frames_per_state
+        # left-to-right gesture models (each state followed by itself or the next) can be
+        # chained into a task grammar (`assembly_online`); the seed's models are ergodic
+        self.left_to_right = left_to_right
+
+    def _model(self, gesture: str) -> CategoricalHMM:
+        if not self.left_to_right or gesture == "none":
+            return CategoricalHMM(self.states, n_features=self.k, n_iter=60, random_state=self.seed,
+                                  init_params="ste", emissionprob_prior=1.01)
+        # a chain as long as the gesture: about one state per `frames_per_state` frames
+        n = int(np.clip(round(self.mean_frames[gesture] / self.frames_per_state), self.states, 16))
+        m = CategoricalHMM(n, n_features=self.k, n_iter=60, random_state=self.seed,
+                           init_params="e", params="te", emissionprob_prior=1.01)
+        m.startprob_ = np.eye(n)[0]
+        A = np.eye(n) * 0.7 + np.eye(n, k=1) * 0.3
+        A[-1, -1] = 1.0
+        m.transmat_ = A  # zeros stay zero under Baum-Welch: the topology is kept
+        return m
 
     def fit(self, performances: list[tuple[str, np.ndarray]]) -> AssemblyClassifier:
         X = np.vstack([f for _, f in performances])
         self.km = KMeans(self.k, n_init=4, random_state=self.seed).fit(X)
         self.hmms: dict[str, CategoricalHMM] = {}
+        rest = [f for lab, f in performances if lab == "none"]
+        # where the hands rest between gestures (the two route ends), for online segmentation
+        self.rest_ends = (np.median(np.vstack(rest)[:, np.r_[15:18, 33:36]], axis=0)
+                          if rest else None)
+        self.mean_frames = {g: float(np.mean([len(f) for lab, f in performances if lab == g]))
+                            for g in GESTURES if any(lab == g for lab, _ in performances)}
         scores = []
-        for g in GESTURES:
+        for g in (*GESTURES, "none"):  # "none": stretches of no gesture, when given
             seqs = [self.km.predict(f) for lab, f in performances if lab == g]
             if not seqs:
                 continue
-            m = CategoricalHMM(self.states, n_features=self.k, n_iter=60, random_state=self.seed,
-                               init_params="ste", emissionprob_prior=1.01)
+            m = self._model(g)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 m.fit(np.concatenate(seqs)[:, None], [len(s) for s in seqs])
             self.hmms[g] = m
         for lab, f in performances:
-            scores.append(self._score(self.km.predict(f))[lab])
+            if lab in GESTURES:
+                scores.append(self._score(self.km.predict(f))[lab])
         # reject a window scoring below every training performance's own model, with margin
         self.reject_per_frame = float(np.percentile(scores, 1)) - 0.5
         return self
@@ -66,6 +95,8 @@ def confusion(clf: AssemblyClassifier, performances) -> dict:
     labels = list(GESTURES) + ["none"]
     M = np.zeros((len(GESTURES), len(labels)), int)
     for g, f in performances:
+        if g not in GESTURES:
+            continue
         pred, _ = clf.classify(f)
         M[GESTURES.index(g), labels.index(pred)] += 1
     recall = {g: round(float(M[i, i] / M[i].sum()), 4) for i, g in enumerate(GESTURES)}

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from bridge.messages import ASSEMBLY_TASK
 from perception.gesture_motion import _segment
 from perception.human import Anthropometry, ArmPose, BodyPose, Operator
 from perception.skeleton import skeleton_route
 
 GESTURES = ("G1", "G2", "G3", "G4", "G5")
-TASK = ("G1", "G2", "G3", "G4", "G1", "G3", "G4", "G5")
+TASK = ASSEMBLY_TASK
 WORK = np.array([0.55, 0.15, 0.0, 1.35])  # both arms: hands over the table in front
 
 

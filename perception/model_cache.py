@@ -39,3 +39,39 @@ def default_posture_model(operators: int = 8, frames: int = 30) -> PostureClassi
         print(f"could not cache the posture model ({exc}); it will be retrained next time",
               file=sys.stderr)
     return clf
+
+
+def default_assembly_model(operators: int = 6, repeats: int = 2):
+    """Load the cached default assembly classifier (k-means + HMMs on top-view depth routes),
+    or render, track and train it (~45 s on 2 cores) and cache it.
+    """
+    import joblib
+    from tqdm import tqdm
+
+    from perception.assembly_depth import TopView, depth_performances
+    from perception.assembly_hmm import FEATURE_VERSION, AssemblyClassifier
+
+    view = TopView()
+    path = cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}.joblib"
+    if path.is_file():
+        try:
+            clf = joblib.load(path)
+            if getattr(clf, "feature_version", None) == FEATURE_VERSION:
+                return clf
+        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
+            pass
+    print(f"training the default assembly model on rendered top-view operators -> {path}",
+          file=sys.stderr)
+    perf = []
+    for o in tqdm(range(operators), desc="render + track", unit="operator", file=sys.stderr):
+        perf += depth_performances(o, repeats, view, any_speed=True)
+    clf = AssemblyClassifier().fit(perf)
+    clf.meta = {"source": f"synthetic top view {view.resolution} at {view.fps:g} Hz, "
+                          f"{operators} operators x {repeats} performances per gesture"}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        joblib.dump(clf, path)
+    except OSError as exc:
+        print(f"could not cache the assembly model ({exc}); it will be retrained next time",
+              file=sys.stderr)
+    return clf

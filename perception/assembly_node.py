@@ -1,0 +1,68 @@
+"""Top-view perception for the assembly cell: depth frame in, HandStates + AssemblyStep out.
+
+One object per camera: the top-view tracker, the route feature, the online
+recogniser; `process(frame)` gives the two HandStates (world frame) and the
+AssemblyStep of the frame, plus the recogniser's event tag ("" most frames).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bridge.messages import AssemblyStep, HandState, RobotState
+from perception.assembly_hmm import AssemblyClassifier
+from perception.assembly_online import AssemblyRecognizer, StepEstimate
+from perception.frame import DepthFrame
+from perception.top_tracker import TopViewTracker, assembly_feature
+from perception.tracker import HandTracker, TrackResult
+
+SIDES = ("left", "right")
+
+
+@dataclass
+class AssemblyOutput:
+    """What one frame gave."""
+
+    hands: list[HandState]
+    step: AssemblyStep
+    estimate: StepEstimate
+    track: TrackResult
+
+
+class AssemblyPerception:
+    """Tracker + recogniser of one top-view camera."""
+
+    def __init__(self, clf: AssemblyClassifier, heading: float, background: list | None = None):
+        self.tracker = TopViewTracker()
+        if background is not None:
+            self.tracker.set_background(background)
+        self.recognizer = AssemblyRecognizer(clf)
+        self.heading = heading  # the operator's facing about world z [rad]
+        self._feature = None
+        self.seq = 0
+
+    def on_robot(self, msg: RobotState) -> None:
+        """The newest RobotState: its arm is left out of the operator's body."""
+        self.tracker.set_robot(np.reshape(msg.arm_points, (-1, 3)) if msg.arm_points else None)
+
+    def process(self, frame: DepthFrame) -> AssemblyOutput:
+        """Track, recognise, and build the messages of one frame."""
+        res = self.tracker.update(frame)
+        self._feature = assembly_feature(res, self.heading, self._feature)
+        est = self.recognizer.update(self._feature)
+        hands = []
+        for side in SIDES:
+            self.seq += 1
+            h = res.hands[side]
+            if not h.detected:
+                hands.append(HandState(frame.stamp_ns, self.seq, side, False))
+                continue
+            hands.append(HandState(frame.stamp_ns, self.seq, side, True,
+                                   tuple(float(v) for v in h.p_world), HandTracker.quat_xyzw(h.R_world),
+                                   "unknown", 0.0, float(h.confidence)))
+        self.seq += 1
+        step = AssemblyStep(frame.stamp_ns, self.seq, est.gesture, est.step_index,
+                            float(min(max(est.confidence, 0.0), 1.0)), float(est.progress))
+        return AssemblyOutput(hands, step, est, res)

@@ -1,0 +1,134 @@
+"""Online assembly-gesture recognition and the operator's place in the task.
+
+Between gestures the hands rest at the work pose; every gesture takes them
+away from it. `AssemblyRecognizer.update(feature)`, once per top-view frame:
+1. motion: the distance of the two hand ends of the route feature (median of
+   3 frames against tracking outliers) from this operator's rest position (the
+   training rest position at first, then followed while the operator rests);
+   above `on` for 2 frames a gesture starts, below `off` for 3 frames it ends;
+2. the window of the gesture, padded by `pad` frames each side (its slow start
+   and end near the work pose), is scored by every gesture's HMM (the seed's
+   k-means symbols + discrete HMMs) and the "none" model; the task prior
+   favours the expected step by `expected_bonus` nats; below the classifier's
+   rejection threshold per frame, or won by "none", the motion was no gesture;
+3. while the gesture is under way the same scoring of the window so far gives
+   the gesture and its progress (frames over the gesture's mean length);
+4. the task tracker follows ASSEMBLY_TASK: the expected gesture completes its
+   step ("step_done"), the one after it means the expected one was left out
+   ("skipped": both are done), the one before it is a repeat ("repeated"),
+   any other is "out_of_order"; the step index then stays.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.assembly_hmm import AssemblyClassifier
+from perception.assembly_motion import TASK
+
+_ENDS = np.r_[15:18, 33:36]  # the hand ends of the two routes in the 36-number feature
+
+
+@dataclass
+class StepEstimate:
+    """What the recogniser says after one frame."""
+
+    gesture: str  # the gesture under way (or just recognised) or "none"
+    step_index: int  # index into TASK of the step under way or expected next
+    cycle: int  # completed task cycles
+    confidence: float  # posterior of the gesture among the models over its window
+    progress: float  # [0, 1] of the gesture under way (0 when none)
+    active: bool  # the expected step's gesture is under way
+    event: str = ""  # "", "step_done", "skipped", "out_of_order", "repeated", "rejected"
+
+
+class AssemblyRecognizer:
+    """Motion segmentation + HMM classification + task tracking, one frame at a time."""
+
+    def __init__(self, clf: AssemblyClassifier, task: tuple[str, ...] = TASK, on: float = 0.09,
+                 off: float = 0.075, pad: int = 4, expected_bonus: float = 2.0,
+                 rest_ref: np.ndarray | None = None):
+        self.clf, self.task = clf, task
+        self.on, self.off, self.pad, self.expected_bonus = on, off, pad, expected_bonus
+        ref = rest_ref if rest_ref is not None else getattr(clf, "rest_ends", None)
+        if ref is None:
+            raise ValueError("the classifier has no rest position: fit it with 'none' performances")
+        self._ref0 = np.asarray(ref, float)
+        self.reset()
+
+    def reset(self) -> None:
+        self.ref = self._ref0.copy()
+        self.step, self.cycle = 0, 0
+        self._ends: deque[np.ndarray] = deque(maxlen=3)
+        self._buf: deque[np.ndarray] = deque(maxlen=self.pad + 1)  # frames before an onset
+        self._seg: list[np.ndarray] = []
+        self._moving, self._above, self._below = False, 0, 0
+        self.last = StepEstimate("none", 0, 0, 1.0, 0.0, False)
+
+    def _scores(self, frames: list[np.ndarray]) -> tuple[str, float, dict[str, float]]:
+        s = self.clf._score(self.clf.km.predict(np.asarray(frames)))
+        names = list(s)
+        n = len(frames)
+        expected = self.task[self.step]
+        ll = np.array([s[g] * n + (self.expected_bonus if g == expected else 0.0) for g in names])
+        post = np.exp(ll - ll.max())
+        post /= post.sum()
+        i = int(np.argmax(ll))
+        best = names[i]
+        if best != "none" and s[best] < self.clf.reject_per_frame:
+            best = "none"
+        return best, float(post[i]), s
+
+    def update(self, feature: np.ndarray) -> StepEstimate:
+        """One frame's 36-number feature in, the current estimate out."""
+        f = np.asarray(feature, float)
+        self._ends.append(f[_ENDS])
+        d = float(np.linalg.norm(np.median(np.array(self._ends), axis=0) - self.ref))
+        event, gesture, conf, progress, active = "", "none", 1.0, 0.0, False
+        if not self._moving:
+            self._above = self._above + 1 if d > self.on else 0
+            self._buf.append(f)
+            if self._above >= 2:
+                self._moving, self._below = True, 0
+                self._seg = list(self._buf)
+            elif d < self.off:  # follow this operator's rest position
+                self.ref += 0.05 * (f[_ENDS] - self.ref)
+        else:
+            self._seg.append(f)
+            self._below = self._below + 1 if d < self.off else 0
+            if self._below >= self.pad:  # the gesture is over: classify all of it
+                label, conf, _ = self._scores(self._seg)
+                event = self._advance(label)
+                gesture = label
+                self._moving, self._above = False, 0
+                self._buf.clear()
+            elif len(self._seg) >= 6:
+                gesture, conf, _ = self._scores(self._seg)
+                active = gesture == self.task[self.step]
+                mean = self.clf.mean_frames.get(gesture, 20.0) if gesture != "none" else 20.0
+                progress = min(len(self._seg) / mean, 1.0)
+        self.last = StepEstimate(gesture, self.step, self.cycle, conf, progress, active, event)
+        return self.last
+
+    def _advance(self, label: str) -> str:
+        n = len(self.task)
+        if label == "none":
+            return "rejected"
+        if label == self.task[self.step]:
+            self._next()
+            return "step_done"
+        if label == self.task[(self.step + 1) % n]:
+            self._next()
+            self._next()
+            return "skipped"
+        if label == self.task[(self.step - 1) % n]:
+            return "repeated"
+        return "out_of_order"
+
+    def _next(self) -> None:
+        self.step += 1
+        if self.step == len(self.task):
+            self.step, self.cycle = 0, self.cycle + 1
