@@ -23,11 +23,15 @@ SCHEMA_VERSION = 1
 MAX_PAYLOAD_BYTES = 64 * 1024
 MAX_ABS_POSITION_M = 20.0  # a sane range for any position in the world frame
 QUAT_NORM_TOL = 1e-3
+MAX_ARM_POINTS = 16
 
 SIDES = ("left", "right")
 POSTURES = ("palm", "fist", "unknown")
 GESTURE_STATES = ("idle", "preparation", "pointing", "hello", "retraction")
 ASSEMBLY_GESTURES = ("none", "G1", "G2", "G3", "G4", "G5")
+# the motor-hose task both sides follow: take in the right claw, in the left, join, screw,
+# take again, join, screw, put in the box (AssemblyStep.step_index indexes it)
+ASSEMBLY_TASK = ("G1", "G2", "G3", "G4", "G1", "G3", "G4", "G5")
 ROBOT_MODES = ("hold", "servo", "move", "follow", "home", "stop")
 COMMANDS = ("follow", "hold", "home", "stop")
 
@@ -95,7 +99,7 @@ def _vec(d: dict, name: str, n: int, bound: float = math.inf) -> tuple[float, ..
     # fast path (C-level loops): all plain numbers, finite, within the bound
     if set(map(type, v)) <= _NUMBER_TYPES:
         out = tuple(map(float, v))
-        if all(map(math.isfinite, out)) and max(map(abs, out)) <= bound:
+        if all(map(math.isfinite, out)) and max(map(abs, out), default=0.0) <= bound:
             return out
     out = []
     for i, x in enumerate(v):  # slow path (e.g. numpy scalars): name the first bad element
@@ -221,10 +225,18 @@ class RobotState:
     mode: str
     status: str
     perception_stamp_ns: int = 0  # newest perception stamp used (0: none)
+    # [m] world x, y, z of points along the arm (base to TCP), flat; lets a camera that sees
+    # the robot leave it out of the operator's body (robot self-filtering)
+    arm_points: tuple[float, ...] = ()
 
     @classmethod
     def _check(cls, d: dict) -> dict:
+        pts = d["arm_points"]
+        if not isinstance(pts, (list, tuple)) or len(pts) % 3 or len(pts) > 3 * MAX_ARM_POINTS:
+            _fail("wrong_type", f"'arm_points' must be a flat list of x, y, z triples "
+                                f"(at most {MAX_ARM_POINTS} points)")
         return dict(
+            arm_points=_vec(d, "arm_points", len(pts), MAX_ABS_POSITION_M),
             stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"), q=_vec(d, "q", 7, 2 * math.pi),
             dq=_vec(d, "dq", 7, 20.0), tcp_position=_vec(d, "tcp_position", 3, MAX_ABS_POSITION_M),
             tcp_orientation=_quat(d, "tcp_orientation"), gripper=_float(d, "gripper", 0.0, 0.2),

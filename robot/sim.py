@@ -114,6 +114,33 @@ class SimWorld:
         )
         return body
 
+    def add_part(self, spec: PartSpec) -> int:
+        """A new graspable box (a feeder handing out a component); returns its body id."""
+        body = self._add_part(spec)
+        self.parts[f"{spec.name}#{body}"] = body
+        return body
+
+    def add_fixture(self, size: tuple[float, float, float], position: tuple[float, float, float],
+                    rgba=(0.5, 0.5, 0.55, 1.0)) -> int:
+        """A static box (a handover tray, a feeder stand) [m], world centre."""
+        half = [v / 2 for v in size]
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.cid)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba,
+                                  physicsClientId=self.cid)
+        body = p.createMultiBody(0, col, vis, position, physicsClientId=self.cid)
+        p.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=self.cid)
+        return body
+
+    def remove(self, body: int) -> None:
+        """Take a body out of the world (the operator took the part)."""
+        p.removeBody(body, physicsClientId=self.cid)
+        self.parts = {k: v for k, v in self.parts.items() if v != body}
+
+    def move_body(self, body: int, position, quat_xyzw=(0.0, 0.0, 0.0, 1.0)) -> None:
+        """Teleport a body, at rest (a part slipping out of the gripper)."""
+        p.resetBasePositionAndOrientation(body, position, quat_xyzw, physicsClientId=self.cid)
+        p.resetBaseVelocity(body, (0, 0, 0), (0, 0, 0), physicsClientId=self.cid)
+
     # -- state ---------------------------------------------------------------------------
     def reset_arm(self, q: np.ndarray, finger: float = 0.0) -> None:
         """Teleport the arm to `q` [rad] with both fingers at `finger` [m], at rest."""

@@ -159,3 +159,18 @@ def test_every_encoded_message_fits_its_published_json_schema():
     bad["posture"] = "claw"
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(bad, schema_for(HandState))
+
+
+@pytest.mark.parametrize("points, reason", [
+    ([0.1, 0.2], "wrong_type"),  # not x, y, z triples
+    ([0.0] * 3 * 17, "wrong_type"),  # more points than an arm has
+    ([0.1, 0.2, 1e3], "out_of_range"),
+    ("0.1,0.2,0.3", "wrong_type"),
+])
+def test_robot_state_arm_points_are_checked(points, reason):
+    d = to_dict(RobotState(7, 8, (0.0,) * 7, (0.0,) * 7, (0.6, 0.0, 0.3), (0.0, 0.0, 0.0, 1.0),
+                           0.03, "servo", "ok", 5, (0.0, 0.0, 0.36, 0.6, 0.0, 0.3)))
+    d["arm_points"] = points
+    with pytest.raises(InvalidMessage) as err:
+        decode(json.dumps(d).encode())
+    assert err.value.reason == reason
