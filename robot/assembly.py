@@ -1,0 +1,250 @@
+"""The collaborative assembly state machine: which component, when, how fast.
+
+Inputs (bridge messages, validated): AssemblyStep from the top-view
+recogniser (gesture, step index into ASSEMBLY_TASK, confidence, progress)
+and HandStates (world frame) for presence. Output: `decide(now)` says which
+fetch to start, if any; the robot side runs it (`robot.cell_robot`).
+
+Policies:
+- reactive: a component is fetched when the operator asks for it, that is
+  when the step that takes it becomes the expected one (the step before it
+  was recognised done);
+- anticipative: the operator's next steps are timed from the recognised step,
+  the progress of the gesture under way and the durations this operator took
+  so far (learned online, so a slow or fast operator is followed); each of the
+  next takes must be in its slot `margin_s` before the operator reaches for
+  it, and since one arm fetches one part at a time the latest start times are
+  scheduled backward from the last take (a just-in-time plan). A fetch starts
+  when its latest start has come and its slot is free.
+
+Unusual events, each with its reaction (all logged, counted, published):
+- low_confidence: a step below `min_confidence` is not acted on (the plan stays);
+- out_of_order / repeated: logged; the plan keeps to the task (no extra part);
+- skipped: the plan follows the recogniser to the new step; a part placed for
+  a skipped take stays in its slot and serves the next one;
+- operator_away (no hand seen for `away_s`): no new fetch; one under way ends
+  at the wait pose; resume when the operator is back;
+- operator_paused (no step change for `pause_s`): the timing model stops
+  predicting (only the next take is prepared);
+- grip_lost (a dropped part): the fetch is started again from the feeder;
+- hand_in_path: handled by speed and separation monitoring (slow, stop).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState
+
+TAKES = {0: ("c1", "right"), 1: ("c2", "left"), 4: ("c3", "right")}  # step -> (component, slot)
+
+
+@dataclass
+class CellConfig:
+    """Settings of the state machine."""
+
+    policy: str = "anticipative"  # or "reactive"
+    min_confidence: float = 0.5
+    margin_s: float = 1.0  # a part should wait this long in its slot before it is needed
+    fetch_s: float = 7.0  # first guess of a fetch's duration [s], then measured
+    step_s: float = 2.5  # first guess of a step (rest + gesture) [s], then measured per gesture
+    away_s: float = 1.5  # no hand seen this long: the operator has left
+    pause_s: float = 6.0  # no step change this long (and not waiting for a part): a pause
+    horizon: int = 3  # takes planned ahead
+
+    def __post_init__(self) -> None:
+        if self.policy not in ("anticipative", "reactive"):
+            raise ValueError(f"policy must be 'anticipative' or 'reactive', got {self.policy!r}")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One fetch: component into slot, for take `step` of task cycle `cycle`."""
+
+    component: str
+    slot: str
+    step: int
+    cycle: int
+
+
+@dataclass
+class CellLog:
+    """Every state change and event, with the time [s]."""
+
+    transitions: list[tuple[float, str, str, str]] = field(default_factory=list)  # t, from, to, why
+    events: list[tuple[float, str, str]] = field(default_factory=list)  # t, event, reaction
+    counts: dict = field(default_factory=lambda: defaultdict(int))
+
+
+class AssemblyCell:
+    """The state machine; `on_step`/`on_hand` feed it, `decide` asks it what to do."""
+
+    def __init__(self, config: CellConfig | None = None, task: tuple[str, ...] = ASSEMBLY_TASK):
+        self.config = config or CellConfig()
+        self.task = task
+        self.log = CellLog()
+        self.state = "idle"  # idle | fetching | paused
+        self.step, self.cycle, self.active, self.progress = 0, 0, False, 0.0
+        self._step_since = 0.0
+        self._last_hand = None
+        self.placed: dict[str, Job | None] = {"right": None, "left": None}  # slot -> part's job
+        self.done_jobs: set[tuple[int, int]] = set()  # (cycle, step) already fetched or placed
+        self.job: Job | None = None
+        self._durations: dict[str, list[float]] = defaultdict(list)
+        self._fetch_durations: list[float] = []
+        self._now = 0.0
+        self.away = False
+        self._paused = False
+
+    # -- inputs ----------------------------------------------------------------------------
+    def on_step(self, msg: AssemblyStep, now_s: float, event: str = "") -> None:
+        """A recognised AssemblyStep; `event` is the recogniser's event tag, if any."""
+        cfg = self.config
+        self._now = now_s
+        if msg.confidence < cfg.min_confidence and msg.gesture != "none":
+            self._event("low_confidence", f"{msg.gesture} at {msg.confidence:.2f}: not acted on")
+            return
+        if event in ("out_of_order", "repeated"):
+            self._event(event, f"{msg.gesture} logged, plan kept to step {self.step}")
+        # the recogniser only moves on through the task: a smaller index is the next cycle
+        new_cycle = self.cycle + (1 if msg.step_index < self.step else 0)
+        if (msg.step_index, new_cycle) != (self.step, self.cycle):
+            prev_gesture = self.task[self.step]
+            if event == "skipped" or (msg.step_index - self.step) % len(self.task) > 1:
+                self._event("skipped", f"plan moved from step {self.step} to {msg.step_index}")
+            else:
+                self._durations[prev_gesture].append(now_s - self._step_since)
+            self._complete_takes(self.step, self.cycle, msg.step_index, new_cycle)
+            self.step, self.cycle, self._step_since = msg.step_index, new_cycle, now_s
+        self.active, self.progress = msg.gesture == self.task[self.step], msg.progress
+
+    def _complete_takes(self, step: int, cycle: int, new_step: int, new_cycle: int) -> None:
+        """Steps from (cycle, step) up to (new_cycle, new_step) are over: their parts were taken."""
+        n = len(self.task)
+        k, c = step, cycle
+        while (c, k) < (new_cycle, new_step):
+            if k in TAKES:
+                slot = TAKES[k][1]
+                if self.placed[slot] is not None and self.placed[slot].step == k:
+                    self.placed[slot] = None  # the operator took it
+            k += 1
+            if k == n:
+                k, c = 0, c + 1
+
+    def on_hand(self, msg: HandState, now_s: float) -> None:
+        """A HandState: presence of the operator."""
+        if msg.detected:
+            self._last_hand = now_s
+        self._now = now_s
+
+    # -- the plan --------------------------------------------------------------------------
+    def step_duration(self, gesture: str) -> float:
+        d = self._durations.get(gesture)
+        if d:
+            return float(sum(d[-3:]) / len(d[-3:]))
+        others = [x for v in self._durations.values() for x in v[-3:]]
+        return float(sum(others) / len(others)) if others else self.config.step_s
+
+    @property
+    def fetch_duration(self) -> float:
+        f = self._fetch_durations[-3:]
+        return float(sum(f) / len(f)) if f else self.config.fetch_s
+
+    def upcoming_takes(self) -> list[tuple[int, int, float]]:
+        """The next takes: (cycle, step, seconds until the operator reaches for it)."""
+        n = len(self.task)
+        out = []
+        t = 0.0
+        k, c = self.step, self.cycle
+        # the step under way: what is left of it
+        d = self.step_duration(self.task[k])
+        elapsed = self._now - self._step_since
+        first = True
+        while len(out) < self.config.horizon:
+            if k in TAKES:
+                out.append((c, k, t))
+            if first:
+                # an overrun step is taken to end now (a slower operator: the durations adapt)
+                t += max(d - elapsed, 0.0) if not self.active else d * (1.0 - self.progress)
+                first = False
+            else:
+                t += self.step_duration(self.task[k])
+            k += 1
+            if k == n:
+                k, c = 0, c + 1
+        return out
+
+    def decide(self, now_s: float, robot_busy: bool) -> Job | None:
+        """The fetch to start now, if any (None while the robot is busy)."""
+        cfg = self.config
+        self._now = now_s
+        away = self._last_hand is None or now_s - self._last_hand > cfg.away_s
+        if away != self.away:
+            self.away = away
+            if away:
+                self._event("operator_away", "no new fetch until the operator is back")
+            self._set_state("paused" if away else ("fetching" if robot_busy else "idle"),
+                            "operator away" if away else "operator back")
+        paused = now_s - self._step_since > cfg.pause_s and not self._waiting_for_part()
+        if paused and not self._paused:
+            self._event("operator_paused", "only the next take is prepared")
+        self._paused = paused
+        if robot_busy or away:
+            return None
+        takes = [(c, k, t) for c, k, t in self.upcoming_takes() if (c, k) not in self.done_jobs]
+        if paused:
+            takes = takes[:1]
+        if not takes:
+            self._set_state("idle", "nothing to fetch")
+            return None
+        c, k, t_need = takes[0]
+        comp, slot = TAKES[k]
+        if self.placed[slot] is not None:
+            return None  # its slot still holds the part of an earlier take
+        if cfg.policy == "reactive":
+            go = k == self.step and (c, k) == (self.cycle, self.step)
+        else:
+            # latest start times, backward from the last take planned
+            F = self.fetch_duration
+            latest = None
+            for cc, kk, tt in reversed(takes):
+                s = tt - F - cfg.margin_s
+                latest = s if latest is None else min(s, latest - F)
+            go = latest <= 0.0
+        if not go:
+            return None
+        job = Job(comp, slot, k, c)
+        self.job = job
+        self.done_jobs.add((c, k))
+        self._set_state("fetching", f"{comp} for step {k} of cycle {c} ({cfg.policy})")
+        return job
+
+    def _waiting_for_part(self) -> bool:
+        k = self.step
+        return k in TAKES and self.placed[TAKES[k][1]] is None
+
+    # -- outcomes from the robot -------------------------------------------------------------
+    def job_done(self, job: Job, now_s: float, duration_s: float) -> None:
+        self.placed[job.slot] = job
+        self._fetch_durations.append(duration_s)
+        self.job = None
+        self._set_state("idle", f"{job.component} in the {job.slot} slot")
+        self._now = now_s
+
+    def job_failed(self, job: Job, now_s: float, why: str) -> None:
+        """The part was lost (grip_lost): fetch it again."""
+        self.done_jobs.discard((job.cycle, job.step))
+        self.job = None
+        self._event(why, f"{job.component} fetched again from the feeder")
+        self._set_state("idle", why)
+
+    # -- log -------------------------------------------------------------------------------
+    def _event(self, name: str, reaction: str) -> None:
+        self.log.events.append((self._now, name, reaction))
+        self.log.counts[name] += 1
+
+    def _set_state(self, new: str, why: str) -> None:
+        if new != self.state:
+            self.log.transitions.append((self._now, self.state, new, why))
+            self.state = new

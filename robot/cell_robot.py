@@ -1,0 +1,177 @@
+"""The robot side of the assembly cell: fetches run on the controller and the simulated arm.
+
+`CellRobot.tick(now_ns)` is one control period: the speed scale from speed
+and separation monitoring (the perceived hands against the arm), one step of
+the current fetch path (or the wait pose), IK + Ruckig, PyBullet. Trays for
+the two handover slots stand on the table; the feeder hands out a new part
+for every fetch. Every tick is recorded for the limit check and the Gantt chart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from bridge.messages import HandState, RobotState
+from robot.assembly import Job
+from robot.controller import Controller, ControllerConfig
+from robot.handover import GRIP_OPEN, HandoverGeometry, PathRunner, Segment, fetch_path, holds_part
+from robot.model import ArmModel
+from robot.proximity import ProximityConfig, ProximityMonitor
+from robot.sim import PartSpec, SimWorld
+
+ARM_LINKS = ("iiwa_link_1", "iiwa_link_2", "iiwa_link_3", "iiwa_link_4", "iiwa_link_5",
+             "iiwa_link_6", "iiwa_link_7", "tcp")
+
+
+@dataclass
+class TickRecord:
+    """Per-tick arrays, appended to in place."""
+
+    t: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    dq: list = field(default_factory=list)
+    ddq: list = field(default_factory=list)
+    phase: list = field(default_factory=list)
+    scale: list = field(default_factory=list)
+
+
+class CellRobot:
+    """Controller + fetch paths + proximity monitoring on one simulated arm."""
+
+    def __init__(self, world: SimWorld, geo: HandoverGeometry | None = None,
+                 ctrl_cfg: ControllerConfig | None = None,
+                 proximity: ProximityConfig | None = None, record_every: int = 1):
+        self.world, self.geo = world, geo or HandoverGeometry.default()
+        self.arm = ArmModel()
+        self.cfg = ctrl_cfg or ControllerConfig()
+        q0 = self.arm.q_home()
+        self.quat = pin.Quaternion(self.arm.fk(q0).rotation).coeffs()  # TCP pointing down
+        self.ctl = Controller(self.arm, q0, self.cfg)
+        world.reset_arm(q0, GRIP_OPEN)
+        # a handover cell works closer to the operator than free teleoperation
+        self.monitor = ProximityMonitor(self.arm, proximity or ProximityConfig(slow_m=0.40,
+                                                                               stop_m=0.10))
+        for sx, sy, sz in self.geo.slots.values():
+            world.add_fixture((0.14, 0.14, sz), (sx, sy, sz / 2))
+        self.target = self.arm.fk(q0).translation.copy()
+        self.runner: PathRunner | None = None
+        self.job: Job | None = None
+        self.part: int | None = None
+        self.job_started_s = 0.0
+        self.slot_parts: dict[str, int | None] = {s: None for s in self.geo.slots}
+        self.q_cmd = q0.copy()
+        self.rec = TickRecord()
+        self.record_every = record_every
+        self._k = 0
+        self.slowdowns = 0
+        self.stops = 0
+        self._scale_state = "full"
+        self.finger = GRIP_OPEN
+        # start at the wait pose
+        self.runner = PathRunner([Segment("to_wait", self.target, np.array(self.geo.wait), 1.2,
+                                          GRIP_OPEN)], self.cfg.dt_s)
+
+    @property
+    def busy(self) -> bool:
+        return self.job is not None or (self.runner is not None and not self.runner.done)
+
+    @property
+    def phase(self) -> str:
+        if self.runner is None or self.runner.done:
+            return "idle"
+        return self.runner.phase
+
+    def on_hand(self, msg: HandState, now_ns: int) -> None:
+        self.monitor.on_hand(msg, now_ns)
+
+    def start(self, job: Job, now_s: float) -> None:
+        """Begin a fetch: a new part appears at the component's feeder spot."""
+        fx, fy = self.geo.feeder[job.component]
+        size = self.geo.part_size
+        self.part = self.world.add_part(PartSpec(job.component, (size,) * 3, (fx, fy, size / 2)))
+        self.job, self.job_started_s = job, now_s
+        self.runner = PathRunner(fetch_path(self.geo, job.component, job.slot, self.target),
+                                 self.cfg.dt_s)
+
+    def tick(self, now_ns: int) -> tuple[str, Job | None]:
+        """One control period; returns ("", None), ("done", job) or ("grip_lost", job)."""
+        scale = self.monitor.scale(self.q_cmd, now_ns)
+        state = "stop" if scale <= 0.0 else ("slow" if scale < 1.0 else "full")
+        if state != self._scale_state:
+            if state == "stop":
+                self.stops += 1
+            elif state == "slow" and self._scale_state == "full":
+                self.slowdowns += 1
+            self._scale_state = state
+        outcome: tuple[str, Job | None] = ("", None)
+        if self.runner is not None and not self.runner.done:
+            p, self.finger, finished = self.runner.step(scale)
+            self.target = p
+            if finished is not None and finished.check_grip and self.job is not None \
+                    and not holds_part(self.world.finger_state(), self.geo.part_size):
+                outcome = ("grip_lost", self.job)
+                self._abort_to_wait()
+            elif finished is not None and finished.name == "place" and finished.finger > 0 \
+                    and self.job is not None:  # released on the tray: the part is there
+                self.slot_parts[self.job.slot] = self.part
+                outcome = ("done", self.job)
+                self.job, self.part = None, None
+        self.ctl.set_target(self.target, self.quat, now_ns)
+        self.ctl.set_gripper(self.finger)
+        t = self.ctl.step(now_ns)
+        self.q_cmd = t.q
+        self.world.command(t.q, t.dq, t.finger)
+        self.world.step()
+        if self._k % self.record_every == 0:
+            r = self.rec
+            r.t.append(now_ns * 1e-9)
+            r.q.append(t.q.copy())
+            r.dq.append(t.dq.copy())
+            r.ddq.append(t.ddq.copy())
+            r.phase.append(self.phase)
+            r.scale.append(scale)
+        self._k += 1
+        return outcome
+
+    def _abort_to_wait(self) -> None:
+        """The part is gone: open the gripper and go back up, then to the wait pose."""
+        up = self.target + np.array([0.0, 0.0, 0.08])
+        self.runner = PathRunner([Segment("recover", self.target, up, 0.5, GRIP_OPEN),
+                                  Segment("recover", up, np.array(self.geo.wait), 1.2, GRIP_OPEN)],
+                                 self.cfg.dt_s)
+        self.job = None
+        self.part = None
+
+    def arm_points(self) -> np.ndarray:
+        """World positions of the links (for the depth scene and the contact check)."""
+        return np.array([self.world.link_pose(n)[0] for n in ARM_LINKS])
+
+    def state_message(self, now_ns: int, seq: int) -> RobotState:
+        """The RobotState to publish, with the arm's points for the cameras' self-filter."""
+        pts = self.arm_points()
+        tcp = pts[-1]
+        return RobotState(now_ns, seq, tuple(float(v) for v in self.q_cmd), (0.0,) * 7,
+                          tuple(float(v) for v in tcp), tuple(float(v) for v in self.quat),
+                          float(self.finger), "servo", self.phase,
+                          arm_points=tuple(float(v) for v in pts.ravel()))
+
+    def take(self, slot: str) -> bool:
+        """The operator takes the part in `slot` (False if there is none)."""
+        body = self.slot_parts.get(slot)
+        if body is None:
+            return False
+        self.world.remove(body)
+        self.slot_parts[slot] = None
+        return True
+
+    def part_in_slot(self, slot: str) -> bool:
+        """A part rests on the slot's tray (the operator sees it there)."""
+        body = self.slot_parts.get(slot)
+        if body is None:
+            return False
+        pos, _ = self.world.body_pose(body)
+        sx, sy, sz = self.geo.slots[slot]
+        return bool(abs(pos[0] - sx) < 0.06 and abs(pos[1] - sy) < 0.06 and pos[2] > sz)

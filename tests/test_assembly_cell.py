@@ -1,0 +1,141 @@
+"""The assembly state machine: policies and the reaction to every unusual event.
+
+The cell is fed bridge messages as they would arrive from the top-view
+perception; the expected decisions follow from the task (which step takes
+which part) and the timing rules in robot/assembly.py, not from recorded runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState
+from robot.assembly import TAKES, AssemblyCell, CellConfig, Job
+
+
+def _hand(t):
+    return HandState(int(t * 1e9), 1, "right", True, (0.9, 0.3, 0.35))
+
+
+def _step(cell, t, k, gesture="none", conf=1.0, progress=0.0, event=""):
+    cell.on_hand(_hand(t), t)
+    cell.on_step(AssemblyStep(int(t * 1e9), 1, gesture, k, conf, progress), t, event)
+
+
+def _deliver(cell, job, t, fetch_s=7.0):
+    cell.job_done(job, t, fetch_s)
+
+
+def test_takes_match_the_task():
+    assert [ASSEMBLY_TASK[k] for k in sorted(TAKES)] == ["G1", "G2", "G1"]
+    assert {TAKES[0][1], TAKES[1][1]} == {"right", "left"}  # right claw, left claw
+
+
+def test_reactive_fetches_only_the_part_asked_for():
+    cell = AssemblyCell(CellConfig(policy="reactive"))
+    _step(cell, 0.0, 0)
+    job = cell.decide(0.0, robot_busy=False)
+    assert job == Job("c1", "right", 0, 0)  # the operator waits for c1 from the start
+    _deliver(cell, job, 7.0)
+    _step(cell, 7.5, 0, "G1", progress=0.5)
+    assert cell.decide(7.5, robot_busy=False) is None  # c2 is not asked for yet
+    _step(cell, 9.0, 1)  # G1 done: the operator now needs c2
+    assert cell.decide(9.0, robot_busy=False) == Job("c2", "left", 1, 0)
+
+
+def test_anticipative_fetches_the_next_part_while_the_operator_works():
+    cell = AssemblyCell(CellConfig(policy="anticipative"))
+    _step(cell, 0.0, 0)
+    job = cell.decide(0.0, robot_busy=False)
+    _deliver(cell, job, 7.0)
+    _step(cell, 7.5, 0, "G1", progress=0.3)
+    # c2 is needed in about one step (2.5 s), less than a fetch: start now
+    assert cell.decide(7.5, robot_busy=False) == Job("c2", "left", 1, 0)
+
+
+def test_anticipative_is_just_in_time_for_a_slow_operator():
+    cell = AssemblyCell(CellConfig(policy="anticipative", fetch_s=5.0, margin_s=1.0))
+    t = 0.0
+    for k in range(4):  # every step takes this operator 6 s; parts are there in time
+        _step(cell, t, k)
+        if k in TAKES:
+            cell.placed[TAKES[k][1]] = Job(*TAKES[k], k, 0)
+            cell.done_jobs.add((0, k))
+        t += 6.0
+    _step(cell, t, 4)  # c3 (step 4) has not been fetched: needed now -> go
+    cell.done_jobs.discard((0, 4))
+    cell.placed["right"] = None
+    job = cell.decide(t, robot_busy=False)
+    assert job is not None and (job.step, job.cycle) == (4, 0)
+    _deliver(cell, job, t + 5.0)
+    # the operator goes on at 6 s a step: 5 at t+6, 6 at t+12, 7 at t+18, cycle 1 at t+24
+    starts = []
+    for s in np.arange(t + 6.0, t + 24.0, 0.5):
+        k = 5 + int((s - t - 6.0) // 6.0)
+        _step(cell, s, k)
+        if cell.decide(s, robot_busy=False) is not None:
+            starts.append(s)
+    assert starts, "c1 of the next cycle was never fetched"
+    # c1 is needed at t+24, c2 at t+30; a fetch takes 7 s (measured), margin 1 s: c2's
+    # latest start is t+22, so c1's is min(24 - 8, 22 - 7) = t+15 -- not earlier than
+    # the plan needs, not later
+    assert starts[0] == pytest.approx(t + 15.0, abs=0.6)
+
+
+def test_low_confidence_step_is_not_acted_on():
+    cell = AssemblyCell()
+    _step(cell, 0.0, 0)
+    _step(cell, 1.0, 1, "G1", conf=0.2)
+    assert cell.step == 0 and cell.log.counts["low_confidence"] == 1
+
+
+@pytest.mark.parametrize("event", ["out_of_order", "repeated"])
+def test_out_of_order_and_repeated_steps_keep_the_plan(event):
+    cell = AssemblyCell()
+    for k in range(3):
+        _step(cell, k * 0.3, k)
+    _step(cell, 1.0, 2, "G5", event=event)
+    assert cell.step == 2 and cell.log.counts[event] == 1
+    assert cell.decide(1.0, robot_busy=False).step == 4  # still the next take of the task
+
+
+def test_skipped_step_moves_the_plan_on():
+    cell = AssemblyCell()
+    for k in range(3):
+        _step(cell, float(k), k)
+    _step(cell, 3.0, 4, "G4", event="skipped")
+    assert cell.step == 4 and cell.log.counts["skipped"] == 1
+
+
+def test_operator_away_stops_new_fetches_until_back():
+    cell = AssemblyCell(CellConfig(away_s=1.5))
+    _step(cell, 0.0, 0)
+    assert cell.decide(3.0, robot_busy=False) is None  # no hand for 3 s
+    assert cell.log.counts["operator_away"] == 1 and cell.state == "paused"
+    cell.on_hand(_hand(3.2), 3.2)
+    assert cell.decide(3.2, robot_busy=False) is not None
+
+
+def test_operator_pause_is_logged_once():
+    cell = AssemblyCell(CellConfig(pause_s=6.0))
+    _step(cell, 0.0, 2)
+    for t in np.arange(0.0, 12.0, 0.1):
+        cell.on_hand(_hand(t), t)
+        cell.decide(t, robot_busy=True)
+    assert cell.log.counts["operator_paused"] == 1
+
+
+def test_a_lost_part_is_fetched_again():
+    cell = AssemblyCell()
+    _step(cell, 0.0, 0)
+    job = cell.decide(0.0, robot_busy=False)
+    cell.job_failed(job, 4.0, "grip_lost")
+    cell.on_hand(_hand(4.0), 4.0)
+    assert cell.decide(4.0, robot_busy=False) == job
+    assert cell.log.counts["grip_lost"] == 1
+
+
+def test_policy_name_is_checked():
+    with pytest.raises(ValueError, match="policy"):
+        CellConfig(policy="eager")
