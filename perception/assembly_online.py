@@ -16,7 +16,9 @@ away from it. `AssemblyRecognizer.update(feature)`, once per top-view frame:
 4. the task tracker follows ASSEMBLY_TASK: the expected gesture completes its
    step ("step_done"), the one after it means the expected one was left out
    ("skipped": both are done), the one before it is a repeat ("repeated"),
-   any other is "out_of_order"; the step index then stays.
+   any other is "out_of_order"; the step index then stays. Leaving the task's
+   order needs a posterior of `deviate_conf`; below it the gesture is reported
+   "uncertain" and the step stays.
 """
 
 from __future__ import annotations
@@ -42,7 +44,8 @@ class StepEstimate:
     confidence: float  # posterior of the gesture among the models over its window
     progress: float  # [0, 1] of the gesture under way (0 when none)
     active: bool  # the expected step's gesture is under way
-    event: str = ""  # "", "step_done", "skipped", "out_of_order", "repeated", "rejected"
+    event: str = ""  # "", "step_done", "skipped", "out_of_order", "repeated", "rejected",
+    # "uncertain"
 
 
 class AssemblyRecognizer:
@@ -50,8 +53,9 @@ class AssemblyRecognizer:
 
     def __init__(self, clf: AssemblyClassifier, task: tuple[str, ...] = TASK, on: float = 0.09,
                  off: float = 0.075, pad: int = 4, expected_bonus: float = 2.0,
-                 rest_ref: np.ndarray | None = None):
+                 rest_ref: np.ndarray | None = None, deviate_conf: float = 0.9):
         self.clf, self.task = clf, task
+        self.deviate_conf = deviate_conf  # leaving the task's order needs this posterior
         self.on, self.off, self.pad, self.expected_bonus = on, off, pad, expected_bonus
         ref = rest_ref if rest_ref is not None else getattr(clf, "rest_ends", None)
         if ref is None:
@@ -101,7 +105,10 @@ class AssemblyRecognizer:
             self._below = self._below + 1 if d < self.off else 0
             if self._below >= self.pad:  # the gesture is over: classify all of it
                 label, conf, _ = self._scores(self._seg)
-                event = self._advance(label)
+                if label not in ("none", self.task[self.step]) and conf < self.deviate_conf:
+                    event = "uncertain"  # not sure enough to leave the task's order
+                else:
+                    event = self._advance(label)
                 gesture = label
                 self._moving, self._above = False, 0
                 self._buf.clear()

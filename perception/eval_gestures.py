@@ -114,11 +114,15 @@ def evaluate(data_root: Path, quick: bool = False) -> dict:
     fs = five_state(quick)
     r = real(data_root)
     asm = assembly(quick)
+    from perception.eval_assembly import assembly_depth
+
+    asm_depth = assembly_depth(quick)
     return {"five_state": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
             "ms_per_frame": fs["ms_per_frame"], "five_state_operators": fs["operators"],
             "real": {k: (v["accuracy"] if isinstance(v, dict) else v) for k, v in r.items()},
             "real_detail": r,
-            "assembly": asm}
+            "assembly": {k: asm_depth[k] for k in ("accuracy", "recall", "precision")},
+            "assembly_depth": asm_depth, "assembly_skeleton": asm}
 
 
 def markdown(res: dict) -> str:
@@ -131,8 +135,11 @@ def markdown(res: dict) -> str:
     lines += ["", "| real data (persons held out) | accuracy |", "| --- | --- |"]
     for k, v in res["real"].items():
         lines.append(f"| {k} | {v} |")
-    a = res["assembly"]
-    lines += ["", f"assembly (k-means + HMM, operators held out, {a['level']}): accuracy {a['accuracy']}",
+    a, sk = res["assembly_depth"], res["assembly_skeleton"]
+    on = a["online"]
+    lines += ["", f"assembly (k-means + HMM, operators held out, {a['level']}): accuracy "
+              f"{a['accuracy']} (skeleton level: {sk['accuracy']}); online, whole task: "
+              f"{on['step_accuracy']} of {on['steps']} steps, delay p50 {on['delay_s']['p50']} s",
               "", "| gesture | recall | precision |", "| --- | --- | --- |"]
     lines += [f"| {g} | {a['recall'][g]} | {a['precision'][g]} |" for g in a["recall"]]
     lines.append(f"\nfive-state classification: {res['ms_per_frame']['p50']} ms per frame (p50)\n")

@@ -46,7 +46,8 @@ class CellConfig:
 
     policy: str = "anticipative"  # or "reactive"
     min_confidence: float = 0.5
-    margin_s: float = 1.0  # a part should wait this long in its slot before it is needed
+    margin_s: float = 3.0  # a part should wait this long in its slot before it is needed
+    wait_s: float = 2.0  # the operator idle this long with the next take's slot empty: fetch it
     fetch_s: float = 7.0  # first guess of a fetch's duration [s], then measured
     step_s: float = 2.5  # first guess of a step (rest + gesture) [s], then measured per gesture
     away_s: float = 1.5  # no hand seen this long: the operator has left
@@ -96,13 +97,14 @@ class AssemblyCell:
         self._now = 0.0
         self.away = False
         self._paused = False
+        self._placed_at: dict[int, float] = {}  # take step -> when its part was placed
 
     # -- inputs ----------------------------------------------------------------------------
     def on_step(self, msg: AssemblyStep, now_s: float, event: str = "") -> None:
         """A recognised AssemblyStep; `event` is the recogniser's event tag, if any."""
         cfg = self.config
         self._now = now_s
-        if msg.confidence < cfg.min_confidence and msg.gesture != "none":
+        if (msg.confidence < cfg.min_confidence and msg.gesture != "none") or event == "uncertain":
             self._event("low_confidence", f"{msg.gesture} at {msg.confidence:.2f}: not acted on")
             return
         if event in ("out_of_order", "repeated"):
@@ -114,7 +116,9 @@ class AssemblyCell:
             if event == "skipped" or (msg.step_index - self.step) % len(self.task) > 1:
                 self._event("skipped", f"plan moved from step {self.step} to {msg.step_index}")
             else:
-                self._durations[prev_gesture].append(now_s - self._step_since)
+                # a take's time starts when its part was there: waiting is not working
+                began = max(self._step_since, self._placed_at.get(self.step, 0.0))
+                self._durations[prev_gesture].append(now_s - began)
             self._complete_takes(self.step, self.cycle, msg.step_index, new_cycle)
             self.step, self.cycle, self._step_since = msg.step_index, new_cycle, now_s
         self.active, self.progress = msg.gesture == self.task[self.step], msg.progress
@@ -140,11 +144,13 @@ class AssemblyCell:
 
     # -- the plan --------------------------------------------------------------------------
     def step_duration(self, gesture: str) -> float:
+        """How long this operator takes for a step of `gesture` (rest + gesture) [s]: the
+        shortest of the last three, since a part late costs the operator, early costs nothing."""
         d = self._durations.get(gesture)
         if d:
-            return float(sum(d[-3:]) / len(d[-3:]))
+            return float(min(d[-3:]))
         others = [x for v in self._durations.values() for x in v[-3:]]
-        return float(sum(others) / len(others)) if others else self.config.step_s
+        return float(min(others)) if others else self.config.step_s
 
     @property
     def fetch_duration(self) -> float:
@@ -186,7 +192,8 @@ class AssemblyCell:
                 self._event("operator_away", "no new fetch until the operator is back")
             self._set_state("paused" if away else ("fetching" if robot_busy else "idle"),
                             "operator away" if away else "operator back")
-        paused = now_s - self._step_since > cfg.pause_s and not self._waiting_for_part()
+        idle_s = now_s - self._step_since
+        paused = idle_s > cfg.pause_s and not self._waiting_for_part()
         if paused and not self._paused:
             self._event("operator_paused", "only the next take is prepared")
         self._paused = paused
@@ -202,7 +209,12 @@ class AssemblyCell:
         comp, slot = TAKES[k]
         if self.placed[slot] is not None:
             return None  # its slot still holds the part of an earlier take
-        if cfg.policy == "reactive":
+        ahead = (c * len(self.task) + k) - (self.cycle * len(self.task) + self.step)
+        if idle_s > cfg.wait_s and not self.active and ahead <= 1:
+            # the operator stands still and the take now (or next, if the recogniser is a
+            # step behind) has an empty slot: whatever the policy, they wait for this part
+            go = True
+        elif cfg.policy == "reactive":
             go = k == self.step and (c, k) == (self.cycle, self.step)
         else:
             # latest start times, backward from the last take planned
@@ -227,6 +239,7 @@ class AssemblyCell:
     # -- outcomes from the robot -------------------------------------------------------------
     def job_done(self, job: Job, now_s: float, duration_s: float) -> None:
         self.placed[job.slot] = job
+        self._placed_at[job.step] = now_s
         self._fetch_durations.append(duration_s)
         self.job = None
         self._set_state("idle", f"{job.component} in the {job.slot} slot")

@@ -64,14 +64,21 @@ def fetch_path(geo: HandoverGeometry, component: str, slot: str, start: np.ndarr
     grasp = np.array([fx, fy, h])
     place = np.array([sx, sy, sz + h + 0.003])
     up = np.array([0.0, 0.0, geo.clearance])
+    # travel level, above the trays: a part carried on a slope clips a tray's edge
+    high = np.array([0.0, 0.0, place[2] + geo.clearance - grasp[2]])
+    near = np.array([0.0, 0.0, 0.05])
     wait = np.array(geo.wait)
     o, c = GRIP_OPEN, GRIP_CLOSED
     return [
-        Segment("to_feeder", start, grasp + up, 1.4 * move_s, o),
-        Segment("to_feeder", grasp + up, grasp, 0.6 * move_s, o),
+        Segment("to_feeder", start, grasp + high, 1.4 * move_s, o),
+        Segment("to_feeder", grasp + high, grasp + near, 0.8 * move_s, o),
+        # the last centimetres slowly, then a settle: a TCP still lagging a few mm sideways
+        # puts a finger on the part instead of beside it
+        Segment("to_feeder", grasp + near, grasp, 0.5, o),
+        Segment("to_feeder", grasp, grasp, 0.15, o),
         Segment("grip", grasp, grasp, 0.35, c),
-        Segment("carry", grasp, grasp + up, 0.6 * move_s, c, check_grip=True),
-        Segment("carry", grasp + up, place + up, 1.4 * move_s, c),
+        Segment("carry", grasp, grasp + high, 0.9 * move_s, c, check_grip=True),
+        Segment("carry", grasp + high, place + up, 1.2 * move_s, c),
         Segment("place", place + up, place, 0.6 * move_s, c, check_grip=True),
         Segment("place", place, place, 0.3, o),
         Segment("retreat", place, place + up, 0.5 * move_s, o),

@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_export_command(sub)
     add_teleop_command(sub)
     add_gesture_folder_commands(sub, tr_sub)
+    from scenarios.cli_assembly import add_assembly_command
+
+    add_assembly_command(sub)
     return parser
 
 

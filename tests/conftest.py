@@ -39,3 +39,12 @@ def posture_model():
 
     crops = list(tracked_crops(list(range(5)), 16, "224x171", seed=11))
     return PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])
+
+
+@pytest.fixture(scope="session")
+def assembly_model():
+    """The default assembly classifier (rendered top-view operators; trained once, ~60 s,
+    then cached under GESTUREARM_CACHE)."""
+    from perception.model_cache import default_assembly_model
+
+    return default_assembly_model()

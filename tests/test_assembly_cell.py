@@ -58,7 +58,7 @@ def test_anticipative_is_just_in_time_for_a_slow_operator():
     cell = AssemblyCell(CellConfig(policy="anticipative", fetch_s=5.0, margin_s=1.0))
     t = 0.0
     for k in range(4):  # every step takes this operator 6 s; parts are there in time
-        _step(cell, t, k)
+        _step(cell, t, k, ASSEMBLY_TASK[k])
         if k in TAKES:
             cell.placed[TAKES[k][1]] = Job(*TAKES[k], k, 0)
             cell.done_jobs.add((0, k))
@@ -68,12 +68,12 @@ def test_anticipative_is_just_in_time_for_a_slow_operator():
     cell.placed["right"] = None
     job = cell.decide(t, robot_busy=False)
     assert job is not None and (job.step, job.cycle) == (4, 0)
-    _deliver(cell, job, t + 5.0)
+    _deliver(cell, job, t)  # there at once: the operator's step 4 takes its 6 s of work
     # the operator goes on at 6 s a step: 5 at t+6, 6 at t+12, 7 at t+18, cycle 1 at t+24
     starts = []
     for s in np.arange(t + 6.0, t + 24.0, 0.5):
         k = 5 + int((s - t - 6.0) // 6.0)
-        _step(cell, s, k)
+        _step(cell, s, k, ASSEMBLY_TASK[k], progress=((s - t) % 6.0) / 6.0)  # at work
         if cell.decide(s, robot_busy=False) is not None:
             starts.append(s)
     assert starts, "c1 of the next cycle was never fetched"
@@ -139,3 +139,19 @@ def test_a_lost_part_is_fetched_again():
 def test_policy_name_is_checked():
     with pytest.raises(ValueError, match="policy"):
         CellConfig(policy="eager")
+
+
+def test_an_operator_standing_idle_gets_the_next_part_whatever_the_policy():
+    """A recogniser that lost a step must not leave the operator waiting for ever."""
+    cell = AssemblyCell(CellConfig(policy="reactive", wait_s=2.0))
+    _step(cell, 0.0, 0)
+    job = cell.decide(0.0, robot_busy=False)
+    _deliver(cell, job, 5.0)
+    for k in range(1, 4):  # the recogniser runs one step ahead: it thinks G2 (c2) is done
+        _step(cell, 5.0 + k * 0.1, k)
+    cell.placed["left"] = None
+    assert cell.decide(5.5, robot_busy=False) is None  # reactive: step 3 takes nothing
+    for t in np.arange(5.5, 8.0, 0.1):
+        cell.on_hand(_hand(t), t)
+    job = cell.decide(8.0, robot_busy=False)  # idle 2.7 s with the next take's slot empty
+    assert job is not None and job.step == 4

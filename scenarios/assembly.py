@@ -1,0 +1,198 @@
+"""The assembly-anticipation scenario, in lockstep: operator, top-view perception, cell, robot.
+
+Per control tick (1 kHz): the cell robot (speed and separation monitoring,
+fetch path, IK + Ruckig, PyBullet). Per camera frame (15 Hz): the synthetic
+operator's next pose (waiting for parts it needs), the top-view depth image
+with the robot arm in it, the tracker and recogniser (`AssemblyPerception`),
+and their HandStates and AssemblyStep, encoded and decoded by the bridge
+codec as they would cross Zenoh, fed to the state machine (`AssemblyCell`),
+which decides which fetch starts when. Both policies see the same operators.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bridge.messages import ASSEMBLY_TASK, decode, encode
+from perception.assembly_depth import HEADING, TopView
+from perception.assembly_node import AssemblyPerception
+from perception.raycast import Capsule
+from robot.assembly import AssemblyCell, CellConfig
+from robot.cell_robot import CellRobot
+from robot.sim import SimConfig, SimWorld
+from scenarios.assembly_operator import DEVIATIONS, AssemblyOperator
+
+ARM_RADIUS_M = 0.065
+HAND_RADIUS_M = 0.05
+
+
+@dataclass
+class AssemblyConfig:
+    """One run of the scenario."""
+
+    cycles: int = 2
+    policy: str = "anticipative"
+    operators: tuple[int, ...] = (200, 201, 202, 203)  # one per cycle, in turn
+    deviations: bool = True  # plan the unusual events over the cycles
+    seed: int = 0
+    max_cycle_s: float = 120.0  # a run stops (and says so) if a cycle takes longer
+    view: TopView = field(default_factory=TopView)
+
+
+def deviation_plan(cycles: int) -> dict[int, list[str]]:
+    """Every deviation once, spread over the cycles (all in one when there is one cycle)."""
+    plan: dict[int, list[str]] = {c: [] for c in range(cycles)}
+    for i, d in enumerate(DEVIATIONS):
+        plan[i % cycles].append(d)
+    return plan
+
+
+@dataclass
+class RunResult:
+    """Everything a run leaves for the metrics and the Gantt chart."""
+
+    policy: str
+    operator: object
+    robot_phases: list[tuple[float, float, str]]  # t0, t1, phase
+    cell_log: object
+    step_log: list[tuple[float, int, str, str, float]]  # t, step, gesture, event, confidence
+    min_hand_robot_m: float  # true hands against the arm's links (surface to surface)
+    min_perceived_m: float
+    slowdowns: int
+    stops: int
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    drops: list[float]
+    refetches: int
+    duration_s: float
+    wall_s: float
+    frame_ms: list[float]
+    timed_out: bool
+
+
+def _arm_capsules(points: np.ndarray) -> list[Capsule]:
+    return [Capsule(points[i], points[i + 1], ARM_RADIUS_M, 0.5) for i in range(len(points) - 1)]
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = np.clip((p - a) @ ab / max(ab @ ab, 1e-12), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
+    """One policy over `config.cycles` cycles; `clf` is the assembly classifier."""
+    wall0 = time.perf_counter()
+    view = config.view
+    plan = deviation_plan(config.cycles) if config.deviations else {}
+    ops = [config.operators[c % len(config.operators)] for c in range(config.cycles)]
+    operator = AssemblyOperator(ops, config.cycles, plan, view, seed=config.seed)
+    renderer = view.renderer()
+    rng = np.random.default_rng(config.seed)
+    percep = AssemblyPerception(clf, HEADING, renderer.render_background(5, rng))
+    cell = AssemblyCell(CellConfig(policy=config.policy))
+    with SimWorld(SimConfig(parts=())) as world:
+        robot = CellRobot(world)
+        dt = robot.cfg.dt_s
+        frame_every = int(round(1.0 / (view.fps * dt)))
+        drop_cycle = next((c for c, d in plan.items() if "drop" in d), None)
+        drops: list[float] = []
+        refetches = 0
+        phases: list[tuple[float, float, str]] = []
+        step_log = []
+        frame_ms = []
+        min_true, min_seen = np.inf, np.inf
+        k = 0
+        timed_out = False
+        last_cycle_t = 0.0
+        while not operator.done:
+            now_ns = k * round(dt * 1e9)
+            t = k * dt
+            if k % frame_every == 0:
+                f0 = time.perf_counter()
+                slots = {s: robot.part_in_slot(s) for s in robot.geo.slots}
+                pose = operator.next_pose(t, slots, robot.busy)
+                if operator.take_now is not None:
+                    robot.take(operator.take_now)
+                if pose is None:  # out of the camera's view
+                    pose = operator.style.pose(np.zeros(4), np.zeros(4))
+                    pose.position = pose.position + np.array([3.0, 0.0, 0.0])
+                arm_pts = robot.arm_points()
+                percep.on_robot(decode(encode(robot.state_message(now_ns, k))))
+                rf = renderer.render(operator.operator, pose, now_ns, rng, moving=_arm_capsules(arm_pts))
+                out = percep.process(rf.frame)
+                frame_ms.append((time.perf_counter() - f0) * 1e3)
+                for msg in out.hands:  # across the bridge codec, as over Zenoh
+                    msg = decode(encode(msg))
+                    cell.on_hand(msg, t)
+                    robot.on_hand(msg, now_ns)
+                step = decode(encode(out.step))
+                cell.on_step(step, t, out.estimate.event)
+                if out.estimate.event:
+                    step_log.append((t, step.step_index, step.gesture, out.estimate.event,
+                                     step.confidence))
+                # contact check on the true hands (not the perceived ones)
+                for side in ("left", "right"):
+                    c = rf.hands[side].centre
+                    d = min(_segment_distance(c, arm_pts[i], arm_pts[i + 1])
+                            for i in range(len(arm_pts) - 1))
+                    min_true = min(min_true, d - ARM_RADIUS_M - HAND_RADIUS_M)
+                if np.isfinite(robot.monitor.min_distance_m):
+                    min_seen = min(min_seen, robot.monitor.min_distance_m)
+                if operator.run.cycle_ends and operator.run.cycle_ends[-1] > last_cycle_t:
+                    last_cycle_t = operator.run.cycle_ends[-1]
+                if t - last_cycle_t > config.max_cycle_s:
+                    timed_out = True
+                    break
+                if progress is not None:
+                    progress(t)
+            job = cell.decide(t, robot.busy)
+            if job is not None:
+                robot.start(job, t)
+            if drop_cycle == operator.cycle and not drops and robot.phase == "carry" and \
+                    robot.runner.t_seg > 0.3 and robot.part is not None and \
+                    robot.runner.segments[robot.runner.index].start[2] > 0.1:
+                world.move_body(robot.part, (0.30, 0.0, robot.geo.part_size / 2))  # it slips
+                drops.append(t)
+            phase = robot.phase
+            if not phases or phases[-1][2] != phase:
+                if phases:
+                    phases[-1] = (phases[-1][0], t, phases[-1][2])
+                phases.append((t, t, phase))
+            outcome, done_job = robot.tick(now_ns)
+            if outcome == "done":
+                cell.job_done(done_job, t, t - robot.job_started_s)
+            elif outcome == "grip_lost":
+                cell.job_failed(done_job, t, "grip_lost")
+                refetches += 1
+            k += 1
+        if phases:
+            phases[-1] = (phases[-1][0], k * dt, phases[-1][2])
+        rec = robot.rec
+
+        return RunResult(config.policy, operator, phases, cell.log, step_log, min_true, min_seen,
+                         robot.slowdowns, robot.stops, np.array(rec.q), np.array(rec.dq),
+                         np.array(rec.ddq), drops, refetches, k * dt,
+                         time.perf_counter() - wall0, frame_ms, timed_out)
+
+
+def step_accuracy(res: RunResult, tol_s: float = 1.5) -> tuple[float, int, int]:
+    """Fraction of the operator's task steps recognised as that step, done between its start
+    and `tol_s` after its end (in order: each recognition counts once).
+    """
+    done = [(t, s, g) for t, s, g, e, _ in res.step_log if e in ("step_done", "skipped")]
+    used = set()
+    ok = 0
+    truth = res.operator.run.step_ends
+    for _, step, t0, t1 in truth:
+        g = ASSEMBLY_TASK[step]
+        for i, (t, _s, gg) in enumerate(done):
+            if i not in used and t0 <= t <= t1 + tol_s and gg == g:
+                used.add(i)
+                ok += 1
+                break
+    return (ok / len(truth) if truth else 0.0), ok, len(truth)

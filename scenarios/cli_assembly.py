@@ -1,0 +1,64 @@
+"""`gesturearm assembly`: the assembly-anticipation scenario from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _assembly(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from perception.model_cache import default_assembly_model
+    from scenarios.assembly import AssemblyConfig, run
+    from scenarios.assembly_report import compare, gantt, run_metrics, write_report
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    clf = default_assembly_model()
+    policies = ["anticipative", "reactive"] if args.policy == "both" else [args.policy]
+    results, metrics = {}, {}
+    for pol in policies:
+        cfg = AssemblyConfig(cycles=args.cycles, policy=pol, deviations=not args.no_deviations,
+                             seed=args.seed)
+        with tqdm(desc=pol, unit=" sim s", file=sys.stderr, bar_format="{desc}: {n:.0f} sim s "
+                  "[{elapsed}, {rate_fmt}]") as bar:
+            def progress(t: float, bar=bar) -> None:
+                bar.n = t
+                bar.refresh() if int(t * 15) % 30 == 0 else None
+
+            res = run(cfg, clf, progress)
+        results[pol] = res
+        metrics[pol] = run_metrics(res)
+    cmp = compare(metrics)
+    gantt(out / "gantt.png", results)
+    command = " ".join(["gesturearm assembly", f"--cycles {args.cycles}", f"--policy {args.policy}"]
+                       + (["--no-deviations"] if args.no_deviations else []))
+    write_report(out, metrics, cmp, command)
+    print((out / "report.md").read_text())
+    print(f"wrote {out}/metrics.json, {out}/report.md and {out}/gantt.png")
+    bad = any(m["timed_out"] or m["min_hand_robot_distance_m"] <= 0
+              or sum(m["limit_violations"].values()) for m in metrics.values())
+    return 1 if bad else 0
+
+
+def add_assembly_command(sub) -> None:
+    p = sub.add_parser(
+        "assembly", help="collaborative assembly: the robot hands over parts before it is asked",
+        description="Lockstep run of the motor-hose assembly cell: synthetic operators (speed "
+        "+-40 %) seen by a top-view depth camera (15 Hz, rendered and tracked), the assembly "
+        "recogniser (k-means + HMMs), the state machine over the bridge messages, and the arm "
+        "fetching components from the feeder into the handover slots in PyBullet. Every "
+        "unusual event (pause, leaving, skipped / repeated / out-of-order step, sloppy "
+        "gesture, hand in the robot's path, dropped part) is planned across the cycles. "
+        "Writes metrics.json, report.md and gantt.png. Exit code 1 on a contact, a limit "
+        "violation or a cycle that never ended.",
+    )
+    p.add_argument("--cycles", type=int, default=3, help="task cycles per policy (default: 3)")
+    p.add_argument("--policy", choices=["anticipative", "reactive", "both"], default="both",
+                   help="which robot policy (default: both, on the same operators)")
+    p.add_argument("--out", default="out/assembly", help="output folder (default: %(default)s)")
+    p.add_argument("--no-deviations", action="store_true", help="the operators keep to the script")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.set_defaults(func=_assembly)

@@ -1,0 +1,66 @@
+"""The assembly scenario end to end: rendered top-view depth -> tracker -> recogniser ->
+bridge codec -> state machine -> fetches on the simulated arm, with every unusual event.
+
+Truth comes from the synthetic operator (what it really did and when, where its
+hands really were) and from PyBullet (where the parts really are), never from
+the recogniser or the state machine under test.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from scenarios.assembly import AssemblyConfig, run, step_accuracy
+
+
+@pytest.fixture(scope="module")
+def runs(assembly_model):
+    """One task cycle per policy on the same operator, every deviation planned in it."""
+    return {pol: run(AssemblyConfig(cycles=1, policy=pol, deviations=True), assembly_model)
+            for pol in ("anticipative", "reactive")}
+
+
+def test_the_cycle_ends_with_every_part_delivered_and_no_contact(runs):
+    from scenarios.assembly_report import run_metrics
+
+    for pol, res in runs.items():
+        assert not res.timed_out, pol
+        assert len(res.operator.run.cycle_ends) == 1, pol
+        # the operator took the three parts of the cycle (the take happens only when
+        # PyBullet has the part resting on its tray)
+        takes = [a for a in res.operator.run.activities if a.kind in ("G1", "G2") and not a.deviation]
+        assert len(takes) == 3, pol
+        assert res.min_hand_robot_m > 0.0, f"{pol}: a true hand touched the arm"
+        m = run_metrics(res)
+        assert sum(m["limit_violations"].values()) == 0, (pol, m["limit_violations"])
+
+
+def test_steps_are_recognised_from_depth(runs):
+    for pol, res in runs.items():
+        acc, ok, n = step_accuracy(res)
+        assert n >= 7, pol  # the skipped step is not a step the operator did
+        assert acc >= 0.85, (pol, ok, n, res.step_log)
+
+
+def test_every_unusual_event_is_handled(runs):
+    from scenarios.assembly_report import unusual_events
+
+    for pol, res in runs.items():
+        ev = unusual_events(res)
+        for name in ("pause", "leave", "skip", "repeat", "out_of_order", "sloppy",
+                     "hand_in_path", "drop"):
+            assert name in ev, (pol, name, sorted(ev))
+            assert ev[name]["handled"], (pol, name, ev[name], res.cell_log.events)
+
+
+def test_the_dropped_part_is_fetched_again(runs):
+    for pol, res in runs.items():
+        assert res.drops and res.refetches >= 1, pol
+
+
+def test_anticipation_shortens_the_operator_wait(runs):
+    from scenarios.assembly_report import run_metrics
+
+    a, r = (run_metrics(runs[p]) for p in ("anticipative", "reactive"))
+    assert a["operator_idle_s"]["mean"] < r["operator_idle_s"]["mean"]
+    assert a["cycle_time_s"]["mean"] < r["cycle_time_s"]["mean"]
