@@ -205,25 +205,35 @@ class AssemblyCell:
         if not takes:
             self._set_state("idle", "nothing to fetch")
             return None
-        c, k, t_need = takes[0]
-        comp, slot = TAKES[k]
-        if self.placed[slot] is not None:
-            return None  # its slot still holds the part of an earlier take
-        ahead = (c * len(self.task) + k) - (self.cycle * len(self.task) + self.step)
-        if idle_s > cfg.wait_s and not self.active and ahead <= 1:
-            # the operator stands still and the take now (or next, if the recogniser is a
-            # step behind) has an empty slot: whatever the policy, they wait for this part
-            go = True
-        elif cfg.policy == "reactive":
-            go = k == self.step and (c, k) == (self.cycle, self.step)
-        else:
-            # latest start times, backward from the last take planned
-            F = self.fetch_duration
-            latest = None
-            for cc, kk, tt in reversed(takes):
-                s = tt - F - cfg.margin_s
-                latest = s if latest is None else min(s, latest - F)
-            go = latest <= 0.0
+        n = len(self.task)
+        waiting = idle_s > cfg.wait_s and not self.active
+        if waiting:
+            # the operator stands still: whatever the policy, and even if the recogniser is
+            # a step or two off, fetch the first of the next two takes whose slot is empty
+            pos = self.cycle * n + self.step
+            near = [(c, k, t) for c, k, t in takes if (c * n + k) - pos <= 2
+                    and self.placed[TAKES[k][1]] is None]
+            if near:
+                c, k, _ = near[0]
+                comp, slot = TAKES[k]
+                go = True
+            else:
+                waiting = False
+        if not waiting:
+            c, k, _ = takes[0]
+            comp, slot = TAKES[k]
+            if self.placed[slot] is not None:
+                return None  # its slot still holds the part of an earlier take
+            if cfg.policy == "reactive":
+                go = (c, k) == (self.cycle, self.step)
+            else:
+                # latest start times, backward from the last take planned
+                F = self.fetch_duration
+                latest = None
+                for _cc, _kk, tt in reversed(takes):
+                    s_ = tt - F - cfg.margin_s
+                    latest = s_ if latest is None else min(s_, latest - F)
+                go = latest <= 0.0
         if not go:
             return None
         job = Job(comp, slot, k, c)

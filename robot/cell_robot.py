@@ -76,7 +76,20 @@ class CellRobot:
 
     @property
     def busy(self) -> bool:
-        return self.job is not None or (self.runner is not None and not self.runner.done)
+        """A fetch is under way (going back to the wait pose is not: a new fetch may start)."""
+        if self.job is not None:
+            return True
+        return self.runner is not None and not self.runner.done and not self._clear_of_slots()
+
+    def _clear_of_slots(self) -> bool:
+        """The TCP is up and away from the trays: a new fetch can start from here."""
+        if self.runner is None or self.runner.done:
+            return True
+        # the last segment of a fetch (or of a recovery) leads from above the trays to
+        # the wait pose: a new fetch may start from wherever the arm is on it
+        seg = self.runner.segments[self.runner.index]
+        return self.runner.index == len(self.runner.segments) - 1 and \
+            seg.name in ("retreat", "recover", "to_wait") and self.runner.t_seg > 0.0
 
     @property
     def phase(self) -> str:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bridge.messages import ASSEMBLY_TASK, decode, encode
+from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState, decode, encode
 from perception.assembly_depth import HEADING, TopView
 from perception.assembly_node import AssemblyPerception
 from perception.raycast import Capsule
@@ -39,14 +39,19 @@ class AssemblyConfig:
     deviations: bool = True  # plan the unusual events over the cycles
     seed: int = 0
     max_cycle_s: float = 120.0  # a run stops (and says so) if a cycle takes longer
+    # "depth": rendered top view -> tracker -> recogniser; "truth": the operator's own
+    # time line as AssemblyStep and its true hands as HandStates (the robot side alone)
+    perception: str = "depth"
     view: TopView = field(default_factory=TopView)
 
 
 def deviation_plan(cycles: int) -> dict[int, list[str]]:
-    """Every deviation once, spread over the cycles (all in one when there is one cycle)."""
+    """Every deviation once, spread over the cycles (all in one when there is one cycle);
+    from 3 cycles on the last one is kept clean, to measure the steady state."""
     plan: dict[int, list[str]] = {c: [] for c in range(cycles)}
+    spread = cycles - 1 if cycles >= 3 else cycles
     for i, d in enumerate(DEVIATIONS):
-        plan[i % cycles].append(d)
+        plan[i % spread].append(d)
     return plan
 
 
@@ -72,6 +77,38 @@ class RunResult:
     wall_s: float
     frame_ms: list[float]
     timed_out: bool
+    plan: dict = None  # cycle -> deviations planned in it
+
+
+def _truth_messages(operator: AssemblyOperator, pose, now_ns: int, seq: int):
+    """HandStates of the operator's true hands (none while out of view), and the truths."""
+    _, truths, _ = operator.operator.primitives(pose)
+    away = operator._cur is not None and operator._cur.kind == "away"
+    msgs = [HandState(now_ns, seq, s, not away, tuple(float(v) for v in truths[s].centre))
+            for s in ("left", "right")]
+    return msgs, truths
+
+
+def _truth_step(operator: AssemblyOperator, now_ns: int, seq: int, last: tuple[int, str]):
+    """AssemblyStep from what the operator really does: the step under way or next."""
+    cur = operator._cur
+    n = len(ASSEMBLY_TASK)
+    k = operator.step
+    gesture = cur.kind if cur is not None and cur.kind in ASSEMBLY_TASK else "none"
+    if cur is not None and cur.deviation:
+        gesture = "none"  # deviations are not steps
+    done = [e for e in operator.run.step_ends]
+    # after a step's gesture ends the operator is on the next step
+    if done and gesture == "none":
+        c, kd, _t0, _t1 = done[-1]
+        if (c, kd) >= (operator.cycle, k) or (c == operator.cycle - 1 and kd == n - 1):
+            k = (kd + 1) % n
+    event = "step_done" if (k != last[0] and last[1] != "none") else ""
+    progress = 0.0
+    if gesture != "none" and operator._queue is not None:
+        total = len(operator._queue) + 1
+        progress = float(np.clip(1.0 - len(operator._queue) / max(total, 1), 0.0, 1.0))
+    return AssemblyStep(now_ns, seq, gesture, k, 1.0, progress), event
 
 
 def _arm_capsules(points: np.ndarray) -> list[Capsule]:
@@ -91,9 +128,13 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
     plan = deviation_plan(config.cycles) if config.deviations else {}
     ops = [config.operators[c % len(config.operators)] for c in range(config.cycles)]
     operator = AssemblyOperator(ops, config.cycles, plan, view, seed=config.seed)
-    renderer = view.renderer()
+    if config.perception not in ("depth", "truth"):
+        raise ValueError(f"perception must be 'depth' or 'truth', got {config.perception!r}")
     rng = np.random.default_rng(config.seed)
-    percep = AssemblyPerception(clf, HEADING, renderer.render_background(5, rng))
+    if config.perception == "depth":
+        renderer = view.renderer()
+        percep = AssemblyPerception(clf, HEADING, renderer.render_background(5, rng))
+    last_truth = (0, "none")
     cell = AssemblyCell(CellConfig(policy=config.policy))
     with SimWorld(SimConfig(parts=())) as world:
         robot = CellRobot(world)
@@ -122,22 +163,28 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
                     pose = operator.style.pose(np.zeros(4), np.zeros(4))
                     pose.position = pose.position + np.array([3.0, 0.0, 0.0])
                 arm_pts = robot.arm_points()
-                percep.on_robot(decode(encode(robot.state_message(now_ns, k))))
-                rf = renderer.render(operator.operator, pose, now_ns, rng, moving=_arm_capsules(arm_pts))
-                out = percep.process(rf.frame)
+                if config.perception == "truth":
+                    hands, truth = _truth_messages(operator, pose, now_ns, k)
+                    step, event = _truth_step(operator, now_ns, k, last_truth)
+                    last_truth = (step.step_index, step.gesture)
+                else:
+                    percep.on_robot(decode(encode(robot.state_message(now_ns, k))))
+                    rf = renderer.render(operator.operator, pose, now_ns, rng,
+                                         moving=_arm_capsules(arm_pts))
+                    out = percep.process(rf.frame)
+                    hands, step, event, truth = out.hands, out.step, out.estimate.event, rf.hands
                 frame_ms.append((time.perf_counter() - f0) * 1e3)
-                for msg in out.hands:  # across the bridge codec, as over Zenoh
+                for msg in hands:  # across the bridge codec, as over Zenoh
                     msg = decode(encode(msg))
                     cell.on_hand(msg, t)
                     robot.on_hand(msg, now_ns)
-                step = decode(encode(out.step))
-                cell.on_step(step, t, out.estimate.event)
-                if out.estimate.event:
-                    step_log.append((t, step.step_index, step.gesture, out.estimate.event,
-                                     step.confidence))
+                step = decode(encode(step))
+                cell.on_step(step, t, event)
+                if event:
+                    step_log.append((t, step.step_index, step.gesture, event, step.confidence))
                 # contact check on the true hands (not the perceived ones)
                 for side in ("left", "right"):
-                    c = rf.hands[side].centre
+                    c = truth[side].centre
                     d = min(_segment_distance(c, arm_pts[i], arm_pts[i + 1])
                             for i in range(len(arm_pts) - 1))
                     min_true = min(min_true, d - ARM_RADIUS_M - HAND_RADIUS_M)
@@ -177,7 +224,7 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
         return RunResult(config.policy, operator, phases, cell.log, step_log, min_true, min_seen,
                          robot.slowdowns, robot.stops, np.array(rec.q), np.array(rec.dq),
                          np.array(rec.ddq), drops, refetches, k * dt,
-                         time.perf_counter() - wall0, frame_ms, timed_out)
+                         time.perf_counter() - wall0, frame_ms, timed_out, plan)
 
 
 def step_accuracy(res: RunResult, tol_s: float = 1.5) -> tuple[float, int, int]:

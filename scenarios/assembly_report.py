@@ -52,8 +52,9 @@ def unusual_events(res: RunResult) -> dict:
             ok = completed
             how = "plan followed the recogniser past the left-out step"
         elif name == "repeat":
-            ok = bool(rec("repeated", a)) or not rec("step_done", a)
-            how = "repeat logged; no extra part fetched"
+            # a repeat misread as progress would make the plan jump ahead
+            ok = bool(rec("repeated", a)) or not rec("skipped", a)
+            how = "repeat logged or taken as the step it repeats; the plan does not jump"
         elif name == "out_of_order":
             ok = bool(rec("out_of_order", a) or rec("rejected", a)) and completed
             how = "logged; step index kept"
@@ -87,6 +88,7 @@ def run_metrics(res: RunResult) -> dict:
     op_idle = [_overlap(waits, a, b) for a, b in cycles]
     robot_idle = [(b - a) - _overlap(busy, a, b) for a, b in cycles]
     acc, ok, n = step_accuracy(res)
+    clean = [i for i in range(1, len(cycles)) if not (res.plan or {}).get(i)]
     arm = ArmModel()
     from robot.controller import ControllerConfig
 
@@ -104,7 +106,10 @@ def run_metrics(res: RunResult) -> dict:
                             "per_cycle": [r(v) for v in op_idle]},
         "robot_idle_s": {"mean": r(np.mean(robot_idle)) if robot_idle else None,
                          "per_cycle": [r(v) for v in robot_idle]},
-        "step_accuracy": r(acc), "steps_recognised": ok, "steps": n,
+        "clean_cycles": {"cycles": clean,  # no deviation planned, not the first (empty slots)
+                         "cycle_time_s": r(np.mean([cyc[i] for i in clean])) if clean else None,
+                         "operator_idle_s": r(np.mean([op_idle[i] for i in clean])) if clean else None},
+        "step_accuracy": r(acc) if res.step_log and n else None, "steps_recognised": ok, "steps": n,
         "safety_slowdowns": res.slowdowns, "safety_stops": res.stops,
         "min_hand_robot_distance_m": r(res.min_hand_robot_m),
         "min_perceived_hand_robot_distance_m": r(res.min_perceived_m),
@@ -125,7 +130,9 @@ def compare(metrics: dict) -> dict:
     gain = 1.0 - a["cycle_time_s"]["mean"] / r["cycle_time_s"]["mean"]
     steady = [1.0 - x / y for x, y in zip(a["cycle_time_s"]["per_cycle"][1:],
                                           r["cycle_time_s"]["per_cycle"][1:])]
+    ca, cr = a["clean_cycles"]["cycle_time_s"], r["clean_cycles"]["cycle_time_s"]
     return {"cycle_time_reduction": round(gain, 3),
+            "clean_cycle_time_reduction": round(1.0 - ca / cr, 3) if ca and cr else None,
             "cycle_time_reduction_after_first_cycle": round(float(np.mean(steady)), 3) if steady
             else None}
 
@@ -181,6 +188,9 @@ def write_report(out: Path, metrics: dict, cmp: dict, command: str) -> None:
             ("cycle time p95 [s]", lambda m: m["cycle_time_s"]["p95"]),
             ("operator idle per cycle [s]", lambda m: m["operator_idle_s"]["mean"]),
             ("robot idle per cycle [s]", lambda m: m["robot_idle_s"]["mean"]),
+            ("clean cycles (no deviation, not the first): cycle time [s]",
+             lambda m: m["clean_cycles"]["cycle_time_s"]),
+            ("clean cycles: operator idle [s]", lambda m: m["clean_cycles"]["operator_idle_s"]),
             ("step accuracy", lambda m: f"{m['step_accuracy']} ({m['steps_recognised']}/{m['steps']})"),
             ("safety slowdowns / stops", lambda m: f"{m['safety_slowdowns']} / {m['safety_stops']}"),
             ("min true hand-robot distance [m]", lambda m: m["min_hand_robot_distance_m"]),
@@ -197,6 +207,8 @@ def write_report(out: Path, metrics: dict, cmp: dict, command: str) -> None:
                          "the first cycle, which both start with empty slots)"
                          if cmp.get("cycle_time_reduction_after_first_cycle") is not None else "")
                       + "."]
+        if cmp.get("clean_cycle_time_reduction") is not None:
+            lines += ["", f"On the clean cycles: {100 * cmp['clean_cycle_time_reduction']:.1f} % shorter."]
     lines += ["", "![Gantt chart](gantt.png)", "", "## Unusual events", "",
               "| event | policy | handled | reaction |", "| --- | --- | --- | --- |"]
     for pol, m in metrics.items():
