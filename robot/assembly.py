@@ -220,12 +220,17 @@ class AssemblyCell:
             else:
                 waiting = False
         if not waiting:
-            c, k, _ = takes[0]
+            free = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None]
+            if not free:
+                return None  # every slot still holds the part of an earlier take
+            c, k, _ = free[0]
             comp, slot = TAKES[k]
-            if self.placed[slot] is not None:
-                return None  # its slot still holds the part of an earlier take
             if cfg.policy == "reactive":
                 go = (c, k) == (self.cycle, self.step)
+            elif (c, k) != takes[0][:2]:
+                # the next take's slot is still in use: rather than stand idle, prepare the
+                # first later take whose slot is free (the other claw's part)
+                go = True
             else:
                 # latest start times, backward from the last take planned
                 F = self.fetch_duration

@@ -82,7 +82,7 @@ def fetch_path(geo: HandoverGeometry, component: str, slot: str, start: np.ndarr
         Segment("place", place + up, place, 0.6 * move_s, c, check_grip=True),
         Segment("place", place, place, 0.3, o),
         Segment("retreat", place, place + up, 0.5 * move_s, o),
-        Segment("retreat", place + up, wait, 1.2 * move_s, o),
+        Segment("retreat", place + up, wait, 0.9 * move_s, o),
     ]
 
 

@@ -27,6 +27,7 @@ from scenarios.assembly_operator import DEVIATIONS, AssemblyOperator
 
 ARM_RADIUS_M = 0.065
 HAND_RADIUS_M = 0.05
+SLOT_CLEAR_M = 0.20  # [m] the operator takes a part when the TCP is this far from its tray
 
 
 @dataclass
@@ -78,6 +79,7 @@ class RunResult:
     frame_ms: list[float]
     timed_out: bool
     plan: dict = None  # cycle -> deviations planned in it
+    min_true_at: tuple | None = None  # (t, side, robot phase) of the closest approach
 
 
 def _truth_messages(operator: AssemblyOperator, pose, now_ns: int, seq: int):
@@ -147,6 +149,7 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
         step_log = []
         frame_ms = []
         min_true, min_seen = np.inf, np.inf
+        min_true_at = None
         k = 0
         timed_out = False
         last_cycle_t = 0.0
@@ -155,7 +158,11 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
             t = k * dt
             if k % frame_every == 0:
                 f0 = time.perf_counter()
-                slots = {s: robot.part_in_slot(s) for s in robot.geo.slots}
+                # the operator reaches for a part once it lies on its tray and the arm has
+                # left it (nobody reaches under a robot that is still letting go)
+                tcp = robot.target
+                slots = {s: robot.part_in_slot(s) and np.linalg.norm(tcp[:2] - np.array(xyz[:2]))
+                         > SLOT_CLEAR_M for s, xyz in robot.geo.slots.items()}
                 pose = operator.next_pose(t, slots, robot.busy)
                 if operator.take_now is not None:
                     robot.take(operator.take_now)
@@ -187,7 +194,9 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
                     c = truth[side].centre
                     d = min(_segment_distance(c, arm_pts[i], arm_pts[i + 1])
                             for i in range(len(arm_pts) - 1))
-                    min_true = min(min_true, d - ARM_RADIUS_M - HAND_RADIUS_M)
+                    if d - ARM_RADIUS_M - HAND_RADIUS_M < min_true:
+                        min_true = d - ARM_RADIUS_M - HAND_RADIUS_M
+                        min_true_at = (round(t, 2), side, robot.phase)
                 if np.isfinite(robot.monitor.min_distance_m):
                     min_seen = min(min_seen, robot.monitor.min_distance_m)
                 if operator.run.cycle_ends and operator.run.cycle_ends[-1] > last_cycle_t:
@@ -224,7 +233,7 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
         return RunResult(config.policy, operator, phases, cell.log, step_log, min_true, min_seen,
                          robot.slowdowns, robot.stops, np.array(rec.q), np.array(rec.dq),
                          np.array(rec.ddq), drops, refetches, k * dt,
-                         time.perf_counter() - wall0, frame_ms, timed_out, plan)
+                         time.perf_counter() - wall0, frame_ms, timed_out, plan, min_true_at)
 
 
 def step_accuracy(res: RunResult, tol_s: float = 1.5) -> tuple[float, int, int]:
