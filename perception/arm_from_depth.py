@@ -8,8 +8,7 @@ by the height the head is seen at. The tracker's head point is on the face
 (across the operator's facing; offsets measured on the body model). The upper
 arm is 0.186 H, the forearm plus half the hand 0.2 H. The elbow is the
 two-link solution from shoulder to hand that hangs lowest (arms bend with
-the elbow down unless they wave overhead, where the lowest is the outermost);
-a hand out of reach stretches the arm straight toward it. Then
+the elbow down); a hand out of reach stretches the arm straight toward it. Then
 `arm_angles.arm_angles` gives q1..q4. The pointing ray runs from the
 shoulder through the hand.
 """

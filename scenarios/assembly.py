@@ -99,7 +99,7 @@ def _truth_step(operator: AssemblyOperator, now_ns: int, seq: int, last: tuple[i
     gesture = cur.kind if cur is not None and cur.kind in ASSEMBLY_TASK else "none"
     if cur is not None and cur.deviation:
         gesture = "none"  # deviations are not steps
-    done = [e for e in operator.run.step_ends]
+    done = operator.run.step_ends
     # after a step's gesture ends the operator is on the next step
     if done and gesture == "none":
         c, kd, _t0, _t1 = done[-1]

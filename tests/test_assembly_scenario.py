@@ -15,9 +15,11 @@ from scenarios.assembly import AssemblyConfig, run, step_accuracy
 
 @pytest.fixture(scope="module")
 def runs(assembly_model):
-    """One task cycle per policy on the same operator, every deviation planned in it."""
-    return {pol: run(AssemblyConfig(cycles=1, policy=pol, deviations=True), assembly_model)
-            for pol in ("anticipative", "reactive")}
+    """One task cycle from depth with every deviation planned in it (anticipative: the
+    reactive policy meets the same events on the robot side, compared in truth mode below;
+    a depth run costs ~70 s on 2 cores)."""
+    return {"anticipative": run(AssemblyConfig(cycles=1, policy="anticipative", deviations=True),
+                                assembly_model)}
 
 
 def test_the_cycle_ends_with_every_part_delivered_and_no_contact(runs):
