@@ -45,6 +45,12 @@ class AssemblyConfig:
     perception: str = "depth"
     view: TopView = field(default_factory=TopView)
 
+    def __post_init__(self) -> None:
+        if self.cycles < 1:
+            raise ValueError(f"cycles must be at least 1, got {self.cycles}")
+        if self.policy not in ("anticipative", "reactive"):
+            raise ValueError(f"policy must be 'anticipative' or 'reactive', got {self.policy!r}")
+
 
 def deviation_plan(cycles: int) -> dict[int, list[str]]:
     """Every deviation once, spread over the cycles (all in one when there is one cycle);

@@ -14,6 +14,10 @@ def _assembly(args: argparse.Namespace) -> int:
     from scenarios.assembly import AssemblyConfig, run
     from scenarios.assembly_report import compare, gantt, run_metrics, write_report
 
+    from bridge.errors import GesturearmError
+
+    if args.cycles < 1:
+        raise GesturearmError(f"--cycles must be at least 1, got {args.cycles}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     clf = default_assembly_model()

@@ -155,3 +155,12 @@ def test_an_operator_standing_idle_gets_the_next_part_whatever_the_policy():
         cell.on_hand(_hand(t), t)
     job = cell.decide(8.0, robot_busy=False)  # idle 2.7 s with the next take's slot empty
     assert job is not None and job.step == 4
+
+
+def test_scenario_config_refuses_nonsense():
+    from scenarios.assembly import AssemblyConfig
+
+    with pytest.raises(ValueError, match="cycles"):
+        AssemblyConfig(cycles=0)
+    with pytest.raises(ValueError, match="policy"):
+        AssemblyConfig(policy="eager")
