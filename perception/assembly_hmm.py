@@ -25,27 +25,8 @@ class AssemblyClassifier:
 
     feature_version = FEATURE_VERSION
 
-    def __init__(self, k: int = 20, states: int = 4, seed: int = 0, left_to_right: bool = False,
-                 frames_per_state: float = 3.0):
+    def __init__(self, k: int = 20, states: int = 4, seed: int = 0):
         self.k, self.states, self.seed = k, states, seed
-        self.frames_per_state = frames_per_state
-        # left-to-right gesture models (each state followed by itself or the next) can be
-        # chained into a task grammar (`assembly_online`); the seed's models are ergodic
-        self.left_to_right = left_to_right
-
-    def _model(self, gesture: str) -> CategoricalHMM:
-        if not self.left_to_right or gesture == "none":
-            return CategoricalHMM(self.states, n_features=self.k, n_iter=60, random_state=self.seed,
-                                  init_params="ste", emissionprob_prior=1.01)
-        # a chain as long as the gesture: about one state per `frames_per_state` frames
-        n = int(np.clip(round(self.mean_frames[gesture] / self.frames_per_state), self.states, 16))
-        m = CategoricalHMM(n, n_features=self.k, n_iter=60, random_state=self.seed,
-                           init_params="e", params="te", emissionprob_prior=1.01)
-        m.startprob_ = np.eye(n)[0]
-        A = np.eye(n) * 0.7 + np.eye(n, k=1) * 0.3
-        A[-1, -1] = 1.0
-        m.transmat_ = A  # zeros stay zero under Baum-Welch: the topology is kept
-        return m
 
     def fit(self, performances: list[tuple[str, np.ndarray]]) -> AssemblyClassifier:
         X = np.vstack([f for _, f in performances])
@@ -62,7 +43,8 @@ class AssemblyClassifier:
             seqs = [self.km.predict(f) for lab, f in performances if lab == g]
             if not seqs:
                 continue
-            m = self._model(g)
+            m = CategoricalHMM(self.states, n_features=self.k, n_iter=60, random_state=self.seed,
+                               init_params="ste", emissionprob_prior=1.01)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 m.fit(np.concatenate(seqs)[:, None], [len(s) for s in seqs])

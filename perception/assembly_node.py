@@ -16,7 +16,8 @@ from perception.assembly_hmm import AssemblyClassifier
 from perception.assembly_online import AssemblyRecognizer, StepEstimate
 from perception.frame import DepthFrame
 from perception.top_tracker import TopViewTracker, assembly_feature
-from perception.tracker import HandTracker, TrackResult
+from perception.pipeline import hand_state
+from perception.tracker import TrackResult
 
 SIDES = ("left", "right")
 
@@ -53,15 +54,9 @@ class AssemblyPerception:
         self._feature = assembly_feature(res, self.heading, self._feature)
         est = self.recognizer.update(self._feature)
         hands = []
-        for side in SIDES:
+        for side in SIDES:  # no posture from above: the top-view hands stay "unknown"
             self.seq += 1
-            h = res.hands[side]
-            if not h.detected:
-                hands.append(HandState(frame.stamp_ns, self.seq, side, False))
-                continue
-            hands.append(HandState(frame.stamp_ns, self.seq, side, True,
-                                   tuple(float(v) for v in h.p_world), HandTracker.quat_xyzw(h.R_world),
-                                   "unknown", 0.0, float(h.confidence)))
+            hands.append(hand_state(res.hands[side], side, frame.stamp_ns, self.seq))
         self.seq += 1
         step = AssemblyStep(frame.stamp_ns, self.seq, est.gesture, est.step_index,
                             float(min(max(est.confidence, 0.0), 1.0)), float(est.progress))

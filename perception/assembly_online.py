@@ -139,3 +139,19 @@ class AssemblyRecognizer:
         self.step += 1
         if self.step == len(self.task):
             self.step, self.cycle = 0, self.cycle + 1
+
+
+def score_steps(truth: list[tuple[str, float, float]], calls: list[tuple[float, str]],
+                tol_s: float = 1.5) -> tuple[int, list[float]]:
+    """How many true steps (gesture, start, end [s]) the recogniser called done (time,
+    gesture) with their gesture, between the start and `tol_s` after the end; each call
+    counts once. Returns the count and each hit's delay after the gesture's end [s]."""
+    used: set[int] = set()
+    delays = []
+    for g, t0, t1 in truth:
+        for i, (t, gg) in enumerate(calls):
+            if i not in used and gg == g and t0 <= t <= t1 + tol_s:
+                used.add(i)
+                delays.append(t - t1)
+                break
+    return len(delays), delays

@@ -19,7 +19,7 @@ def online_steps(clf, operators: list[int], view=None) -> dict:
     """Step accuracy and detection delay of AssemblyRecognizer on whole task streams."""
     from perception.assembly_depth import TopView, TopViewFeatures, task_stream
     from perception.assembly_motion import TASK
-    from perception.assembly_online import AssemblyRecognizer
+    from perception.assembly_online import AssemblyRecognizer, score_steps
     from perception.human import Operator
 
     view = view or TopView()
@@ -37,12 +37,9 @@ def online_steps(clf, operators: list[int], view=None) -> dict:
                 spans.setdefault(k, [i, i])[1] = i
             if e.event in ("step_done", "skipped"):
                 calls.append((i, e.gesture, k))
-        good = 0
-        for k, (i0, i1) in spans.items():
-            hit = [i for i, g, _ in calls if g == TASK[k] and i0 <= i <= i1 + 1.5 * view.fps]
-            if hit:
-                good += 1
-                delays.append((hit[0] - i1) / view.fps)
+        truth = [(TASK[k], i0 / view.fps, i1 / view.fps) for k, (i0, i1) in spans.items()]
+        good, d = score_steps(truth, [(i / view.fps, g) for i, g, _ in calls], 1.5)
+        delays += d
         per_op[str(o)] = f"{good}/{len(spans)}"
         ok, total = ok + good, total + len(spans)
     d = np.array(delays) if delays else np.zeros(1)

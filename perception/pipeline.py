@@ -92,15 +92,17 @@ class Perception:
         out = []
         for side in SIDES:
             self.seq += 1
-            h = res.hands[side]
-            if not h.detected:
-                out.append(HandState(res.stamp_ns, self.seq, side, False, frame_id=frame_id))
-                continue
-            out.append(HandState(
-                res.stamp_ns, self.seq, side, True, tuple(float(v) for v in h.p_world),
-                HandTracker.quat_xyzw(h.R_world), h.posture, float(h.posture_confidence),
-                float(h.confidence), frame_id))
+            out.append(hand_state(res.hands[side], side, res.stamp_ns, self.seq, frame_id))
         return out
+
+
+def hand_state(h: Hand, side: str, stamp_ns: int, seq: int, frame_id: str = "world") -> HandState:
+    """The HandState of one tracked hand (world pose, posture, confidences)."""
+    if not h.detected:
+        return HandState(stamp_ns, seq, side, False, frame_id=frame_id)
+    return HandState(stamp_ns, seq, side, True, tuple(float(v) for v in h.p_world),
+                     HandTracker.quat_xyzw(h.R_world), h.posture, float(h.posture_confidence),
+                     float(h.confidence), frame_id)
 
 
 def dump_line(index: int, res: FrameResult, frame: DepthFrame) -> dict:

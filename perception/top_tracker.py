@@ -219,7 +219,7 @@ def assembly_feature(result: TrackResult, heading: float, previous: np.ndarray |
     out = np.zeros(36) if previous is None else previous.copy()
     if result.head_world is None:
         return out
-    scale = 1.0 / max(result.head_world[2] - TrackerConfig().floor_z_m, 0.5)
+    scale = 1.0 / max(result.head_world[2] - TrackerConfig.floor_z_m, 0.5)
     seen = {s_: result.hands[s_].route @ Rz.T * scale
             for s_ in ("left", "right") if result.hands[s_].detected}
     for i, side in enumerate(("left", "right")):

@@ -28,14 +28,11 @@ ARM_LINKS = ("iiwa_link_1", "iiwa_link_2", "iiwa_link_3", "iiwa_link_4", "iiwa_l
 
 @dataclass
 class TickRecord:
-    """Per-tick arrays, appended to in place."""
+    """The commanded joint state of every tick (for the limit check)."""
 
-    t: list = field(default_factory=list)
     q: list = field(default_factory=list)
     dq: list = field(default_factory=list)
     ddq: list = field(default_factory=list)
-    phase: list = field(default_factory=list)
-    scale: list = field(default_factory=list)
 
 
 class CellRobot:
@@ -43,7 +40,7 @@ class CellRobot:
 
     def __init__(self, world: SimWorld, geo: HandoverGeometry | None = None,
                  ctrl_cfg: ControllerConfig | None = None,
-                 proximity: ProximityConfig | None = None, record_every: int = 1):
+                 proximity: ProximityConfig | None = None):
         self.world, self.geo = world, geo or HandoverGeometry.default()
         self.arm = ArmModel()
         self.cfg = ctrl_cfg or ControllerConfig()
@@ -64,8 +61,6 @@ class CellRobot:
         self.slot_parts: dict[str, int | None] = {s: None for s in self.geo.slots}
         self.q_cmd = q0.copy()
         self.rec = TickRecord()
-        self.record_every = record_every
-        self._k = 0
         self.slowdowns = 0
         self.stops = 0
         self._scale_state = "full"
@@ -138,15 +133,9 @@ class CellRobot:
         self.q_cmd = t.q
         self.world.command(t.q, t.dq, t.finger)
         self.world.step()
-        if self._k % self.record_every == 0:
-            r = self.rec
-            r.t.append(now_ns * 1e-9)
-            r.q.append(t.q.copy())
-            r.dq.append(t.dq.copy())
-            r.ddq.append(t.ddq.copy())
-            r.phase.append(self.phase)
-            r.scale.append(scale)
-        self._k += 1
+        self.rec.q.append(t.q.copy())
+        self.rec.dq.append(t.dq.copy())
+        self.rec.ddq.append(t.ddq.copy())
         return outcome
 
     def _abort_to_wait(self) -> None:
@@ -162,9 +151,10 @@ class CellRobot:
         """World positions of the links (for the depth scene and the contact check)."""
         return np.array([self.world.link_pose(n)[0] for n in ARM_LINKS])
 
-    def state_message(self, now_ns: int, seq: int) -> RobotState:
-        """The RobotState to publish, with the arm's points for the cameras' self-filter."""
-        pts = self.arm_points()
+    def state_message(self, now_ns: int, seq: int, points: np.ndarray | None = None) -> RobotState:
+        """The RobotState to publish, with the arm's points (`arm_points()` unless given) for
+        the cameras' self-filter."""
+        pts = self.arm_points() if points is None else points
         tcp = pts[-1]
         return RobotState(now_ns, seq, tuple(float(v) for v in self.q_cmd), (0.0,) * 7,
                           tuple(float(v) for v in tcp), tuple(float(v) for v in self.quat),

@@ -117,10 +117,6 @@ class PathRunner:
             self.t_seg = 0.0
         return p, seg.finger, finished
 
-    @property
-    def nominal_s(self) -> float:
-        return sum(s.duration_s for s in self.segments)
-
 
 def holds_part(finger_measured: np.ndarray, part_size: float = 0.04, tol: float = 0.006) -> bool:
     """The fingers stopped on something about `part_size` wide (each moves half of it)."""

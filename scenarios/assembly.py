@@ -19,6 +19,7 @@ import numpy as np
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState, decode, encode
 from perception.assembly_depth import HEADING, TopView
 from perception.assembly_node import AssemblyPerception
+from perception.assembly_online import score_steps
 from perception.raycast import Capsule
 from robot.assembly import AssemblyCell, CellConfig
 from robot.cell_robot import CellRobot
@@ -181,7 +182,7 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
                     step, event = _truth_step(operator, now_ns, k, last_truth)
                     last_truth = (step.step_index, step.gesture)
                 else:
-                    percep.on_robot(decode(encode(robot.state_message(now_ns, k))))
+                    percep.on_robot(decode(encode(robot.state_message(now_ns, k, arm_pts))))
                     rf = renderer.render(operator.operator, pose, now_ns, rng,
                                          moving=_arm_capsules(arm_pts))
                     out = percep.process(rf.frame)
@@ -246,15 +247,7 @@ def step_accuracy(res: RunResult, tol_s: float = 1.5) -> tuple[float, int, int]:
     """Fraction of the operator's task steps recognised as that step, done between its start
     and `tol_s` after its end (in order: each recognition counts once).
     """
-    done = [(t, s, g) for t, s, g, e, _ in res.step_log if e in ("step_done", "skipped")]
-    used = set()
-    ok = 0
-    truth = res.operator.run.step_ends
-    for _, step, t0, t1 in truth:
-        g = ASSEMBLY_TASK[step]
-        for i, (t, _s, gg) in enumerate(done):
-            if i not in used and t0 <= t <= t1 + tol_s and gg == g:
-                used.add(i)
-                ok += 1
-                break
+    calls = [(t, g) for t, _s, g, e, _c in res.step_log if e in ("step_done", "skipped")]
+    truth = [(ASSEMBLY_TASK[step], t0, t1) for _c, step, t0, t1 in res.operator.run.step_ends]
+    ok, _ = score_steps(truth, calls, tol_s)
     return (ok / len(truth) if truth else 0.0), ok, len(truth)

@@ -68,7 +68,6 @@ class AssemblyOperator:
         self._plan_steps()
         self.take_now: str | None = None  # a slot whose part is taken this frame
         self.done = False
-        self.reached = False
 
     @property
     def style(self) -> OperatorStyle:
