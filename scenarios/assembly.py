@@ -92,7 +92,7 @@ class RunResult:
 def _truth_messages(operator: AssemblyOperator, pose, now_ns: int, seq: int):
     """HandStates of the operator's true hands (none while out of view), and the truths."""
     _, truths, _ = operator.operator.primitives(pose)
-    away = operator._cur is not None and operator._cur.kind == "away"
+    away = operator.current is not None and operator.current.kind == "away"
     msgs = [HandState(now_ns, seq, s, not away, tuple(float(v) for v in truths[s].centre))
             for s in ("left", "right")]
     return msgs, truths
@@ -100,7 +100,7 @@ def _truth_messages(operator: AssemblyOperator, pose, now_ns: int, seq: int):
 
 def _truth_step(operator: AssemblyOperator, now_ns: int, seq: int, last: tuple[int, str]):
     """AssemblyStep from what the operator really does: the step under way or next."""
-    cur = operator._cur
+    cur = operator.current
     n = len(ASSEMBLY_TASK)
     k = operator.step
     gesture = cur.kind if cur is not None and cur.kind in ASSEMBLY_TASK else "none"
@@ -113,10 +113,7 @@ def _truth_step(operator: AssemblyOperator, now_ns: int, seq: int, last: tuple[i
         if (c, kd) >= (operator.cycle, k) or (c == operator.cycle - 1 and kd == n - 1):
             k = (kd + 1) % n
     event = "step_done" if (k != last[0] and last[1] != "none") else ""
-    progress = 0.0
-    if gesture != "none" and operator._queue is not None:
-        total = len(operator._queue) + 1
-        progress = float(np.clip(1.0 - len(operator._queue) / max(total, 1), 0.0, 1.0))
+    progress = operator.progress if gesture != "none" else 0.0
     return AssemblyStep(now_ns, seq, gesture, k, 1.0, progress), event
 
 

@@ -40,6 +40,7 @@ class Activity:
     t0: float
     t1: float = 0.0
     deviation: str = ""
+    frames: int = 0  # camera frames it lasts (0: until something happens, e.g. a wait)
 
 
 @dataclass
@@ -74,6 +75,19 @@ class AssemblyOperator:
         return self.styles[min(self.cycle, len(self.styles) - 1)]
 
     @property
+    def current(self) -> Activity | None:
+        """What the operator is doing now."""
+        return self._cur
+
+    @property
+    def progress(self) -> float:
+        """[0, 1] of the current activity's frames done (0 for open-ended ones)."""
+        cur = self._cur
+        if cur is None or cur.frames <= 0:
+            return 0.0
+        return float(np.clip(1.0 - len(self._queue) / cur.frames, 0.0, 1.0))
+
+    @property
     def operator(self) -> Operator:
         return Operator(self.style.body)
 
@@ -102,7 +116,7 @@ class AssemblyOperator:
     def _start(self, kind: str, frames: list, step: int, t: float, deviation: str = "") -> None:
         if self._cur is not None:
             self._cur.t1 = t
-        self._cur = Activity(kind, step, self.cycle, t, deviation=deviation)
+        self._cur = Activity(kind, step, self.cycle, t, deviation=deviation, frames=len(frames))
         self.run.activities.append(self._cur)
         self._queue = frames
 
