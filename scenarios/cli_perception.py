@@ -255,11 +255,13 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     e.add_argument("--frames", type=int, default=0, help="frames per run (default: 150)")
     e.set_defaults(func=_eval_perception)
 
-    e = eval_sub.add_parser("gestures", help="five-state classifier and real Kinect data",
+    e = eval_sub.add_parser("gestures", help="five-state classifier, real Kinect data, assembly gestures",
                             description="The arm-gesture seed's five-state MLP with and without "
                             "its RBF feedback on operators never seen (per-class TP/FP, Table II "
-                            "layout), and segment classification of the real MSRC-12 and "
-                            "UTKinect skeletons with persons held out.")
+                            "layout), segment classification of the real MSRC-12 and "
+                            "UTKinect skeletons with persons held out, and the assembly "
+                            "gestures from rendered top-view depth (offline confusion; online "
+                            "steps of whole task streams).")
     e.add_argument("--json", required=True)
     e.add_argument("--quick", action="store_true")
     e.add_argument("--data", default=None, help="with --model: a labelled folder; else the folder "
