@@ -1,0 +1,138 @@
+"""Scripted arm gestures rendered through the depth pipeline: the arm angles as perception sees them.
+
+`depth_gesture_sequence(operator)` takes one operator's scripted right-arm
+gestures (`gesture_motion`), poses the synthetic body with them in front of
+the front ToF camera, renders each frame with ToF noise, tracks it
+(`HandTracker`) and runs the particle-filter arm tracker on it. The result
+holds, per frame, the true angles and labels, the particle filter's angles,
+the analytic angles (`arm_from_depth`, NaN where the hand was not found) and
+the true and estimated pointing ray, so classifiers are trained and scored on
+what the pipeline measures, not on the ground truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.arm_from_depth import arm_from_depth
+from perception.arm_tracker import ArmParticleFilter, ArmTrackerConfig
+from perception.gesture_motion import GestureStyle, gesture_sequence, steering_sequence
+from perception.human import Anthropometry, ArmPose, BodyPose, Operator
+from perception.noise import TofNoise
+from perception.poses import face_pronation
+from perception.scene import FLOOR_Z, Camera, SceneConfig, SceneRenderer
+from perception.scripts import OPERATOR_X
+from perception.tracker import HandTracker
+
+FACING = np.array([-1.0, 0.0, 0.0])  # the operator faces the camera (world -x)
+REST_LEFT = np.array([0.05, 0.12, 0.0, 0.25])
+
+
+@dataclass
+class DepthGestures:
+    """One operator's rendered gesture sequence (n frames, 30 Hz)."""
+
+    q_true: np.ndarray  # (n, 4) [rad]
+    labels: np.ndarray  # (n,) indices into gesture_motion.STATES
+    q_pf: np.ndarray  # (n, 4) particle filter; NaN where no head was seen
+    q_analytic: np.ndarray  # (n, 4) NaN where the hand was not found
+    pf_ms: np.ndarray  # (n,) particle filter time per frame
+    detected: np.ndarray  # (n,) the tracker found the right hand
+
+
+def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str = "224x171",
+                           noise_mm: float = 5.0, pf: ArmTrackerConfig | None = None,
+                           steering_frames: int = 0) -> DepthGestures:
+    """Render, track and estimate one operator's right-arm gestures (seeded by `operator`),
+    then `steering_frames` of a hand-guiding arm (labelled idle: not a gesture)."""
+    import time
+
+    rng = np.random.default_rng(90_000 + operator)
+    body = Operator(Anthropometry.random(rng))
+    style = GestureStyle.random(rng, noise_deg=0.0)  # the noise is the sensor's, not the angles'
+    q, labels = gesture_sequence(rng, style, n_gestures=n_gestures)
+    if steering_frames:
+        q_s = steering_sequence(rng, style, steering_frames)
+        q = np.vstack([q, q_s])
+        labels = np.concatenate([labels, np.zeros(len(q_s), int)])
+    cam = Camera.front(resolution, operator_x=OPERATOR_X)
+    noise = TofNoise(sigma_1m=noise_mm / 1000) if noise_mm else TofNoise.clean()
+    ren = SceneRenderer(cam, SceneConfig(noise=noise))
+    tracker = HandTracker()
+    filt = ArmParticleFilter("right", pf or ArmTrackerConfig(seed=operator), FACING, FLOOR_Z)
+    n = len(q)
+    q_pf = np.full((n, 4), np.nan)
+    q_an = np.full((n, 4), np.nan)
+    ms = np.zeros(n)
+    det = np.zeros(n, bool)
+    rest = ArmPose(REST_LEFT.copy())
+    for k in range(n):
+        pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi, 0.0, rest, ArmPose(q[k]))
+        pose.right.pronation = face_pronation(body, pose, "right", cam.T_world_camera[:3, 3])
+        rf = ren.render(body, pose, rng=rng)
+        res = tracker.update(rf.frame)
+        hand = res.hands["right"]
+        det[k] = hand.detected
+        t0 = time.perf_counter()
+        est = filt.update(rf.frame, res.head_world, hand.p_world if hand.detected else None)
+        ms[k] = (time.perf_counter() - t0) * 1e3
+        if est is not None:
+            q_pf[k] = est.q
+        if res.head_world is not None and hand.detected:
+            q_an[k] = arm_from_depth(res.head_world, hand.p_world, FACING, FLOOR_Z, "right")[0]
+    return DepthGestures(q, labels, q_pf, q_an, ms, det)
+
+
+def angle_errors_deg(seqs: list[DepthGestures], which: str) -> dict:
+    """p50/p95 of |estimate - truth| per angle [deg] over frames where the estimate exists."""
+    est = np.vstack([getattr(s, which) for s in seqs])
+    true = np.vstack([s.q_true for s in seqs])
+    ok = np.all(np.isfinite(est), axis=1)
+    e = np.degrees(np.abs(est[ok] - true[ok]))
+    names = ("q1", "q2", "q3", "q4")
+    return {"coverage": round(float(ok.mean()), 4),
+            **{n: {"p50": round(float(np.median(e[:, i])), 1),
+                   "p95": round(float(np.percentile(e[:, i], 95)), 1)} for i, n in enumerate(names)}}
+
+
+def _one(args) -> DepthGestures:
+    operator, n_gestures, steering = args
+    return depth_gesture_sequence(operator, n_gestures, steering_frames=steering)
+
+
+def depth_gesture_set(operators, n_gestures: int = 4, steering_frames: int = 0,
+                      progress: bool = True) -> list[DepthGestures]:
+    """Several operators' rendered sequences, on every core (rendering is the slow part)."""
+    import os
+    import sys
+    from multiprocessing import get_context
+
+    from tqdm import tqdm
+
+    jobs = [(o, n_gestures, steering_frames) for o in operators]
+    n_proc = max(1, min(len(jobs), os.cpu_count() or 1))
+    bar = tqdm(total=len(jobs), desc="render + track arm gestures", unit="operator",
+               file=sys.stderr, disable=not progress)
+    out = []
+    if n_proc == 1:
+        for j in jobs:
+            out.append(_one(j))
+            bar.update()
+    else:
+        with get_context("spawn").Pool(n_proc) as pool:
+            for r in pool.imap(_one, jobs):
+                out.append(r)
+                bar.update()
+    bar.close()
+    return out
+
+
+def filled(q: np.ndarray, rest: np.ndarray = np.array([0.05, 0.12, 0.0, 0.25])) -> np.ndarray:
+    """Angles with the frames that have none (no head seen) holding the previous ones."""
+    q = np.array(q, dtype=float)
+    for k in range(len(q)):
+        if not np.all(np.isfinite(q[k])):
+            q[k] = q[k - 1] if k else rest
+    return q

@@ -1,0 +1,38 @@
+"""The particle-filter arm tracker against the renderer's true arm angles."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.arm_from_depth import body_frame
+from perception.arm_tracker import ArmParticleFilter, arm_points
+from perception.gesture_depth import angle_errors_deg, depth_gesture_sequence
+from perception.human import arm_dh
+
+
+def test_batched_forward_kinematics_is_the_body_models():
+    rng = np.random.default_rng(0)
+    R = body_frame(np.array([-1.0, 0.3, 0.0]))
+    q = rng.uniform([-0.5, -0.5, -1.5, 0.0], [2.5, 1.5, 1.5, 2.4], (50, 4))
+    H = 1.8
+    for side, sy in (("left", 1.0), ("right", -1.0)):
+        elbow, wrist, _ = arm_points(q, np.zeros(3), R, H, side)
+        for i in range(len(q)):
+            e, w = arm_dh(q[i] * np.array([1.0, sy, sy, 1.0]), 0.186 * H, 0.146 * H)
+            np.testing.assert_allclose(elbow[i], R @ e, atol=1e-12)
+            np.testing.assert_allclose(wrist[i], R @ w, atol=1e-12)
+
+
+def test_particle_filter_angles_beat_the_analytic_ones_on_rendered_gestures():
+    seq = depth_gesture_sequence(3, n_gestures=3)
+    pf, an = angle_errors_deg([seq], "q_pf"), angle_errors_deg([seq], "q_analytic")
+    assert pf["coverage"] == 1.0  # it carries on where the tracker lost the hand
+    for k in ("q1", "q2", "q4"):
+        assert pf[k]["p50"] < 12.0, (k, pf)
+    # the elbow: the analytic solution guesses it hangs low; the filter sees where it is
+    assert pf["q2"]["p50"] + pf["q4"]["p50"] < an["q2"]["p50"] + an["q4"]["p50"], (pf, an)
+
+
+def test_no_head_means_no_arm_and_a_fresh_start():
+    f = ArmParticleFilter("right")
+    assert f.update(None, None, None) is None and f.particles is None
