@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bridge.geometry import ray_plane  # noqa: F401 - re-exported for perception users
 from perception.arm_angles import arm_angles
 
 HEAD_POINT_HEIGHT = 0.94  # the tracked head point above the floor, of the height H
@@ -80,11 +81,3 @@ def pointing_ray(shoulder: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np
     """(origin, unit direction) of the ray from the shoulder through the hand, world frame."""
     d = np.asarray(hand, float) - np.asarray(shoulder, float)
     return np.asarray(hand, float), d / max(np.linalg.norm(d), 1e-9)
-
-
-def ray_plane(origin: np.ndarray, direction: np.ndarray, z: float = 0.0) -> np.ndarray | None:
-    """Where a ray meets the horizontal plane at height z (None if it points away)."""
-    if direction[2] > -1e-3:
-        return None
-    s = (z - origin[2]) / direction[2]
-    return origin + s * direction if s > 0 else None

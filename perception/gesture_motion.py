@@ -95,8 +95,24 @@ def idle_sequence(rng: np.random.Generator, style: GestureStyle, n: int) -> np.n
     return rest + sway + style.noise_rad * rng.standard_normal((n, 4))
 
 
-def operator_sequences(operator: int, n_sequences: int = 3, noise_deg: float = 3.0):
-    """[(angles, labels)] of one operator: gesturing arm sequences plus idle-arm ones."""
+def steering_sequence(rng: np.random.Generator, style: GestureStyle, n: int) -> np.ndarray:
+    """A hand-guiding arm: the hand raised in front of the chest, moving slowly and smoothly
+    (the teleop clutch's motions). No gesture: labelled idle, the classifier's null class."""
+    lo, hi = np.array([0.3, -0.1, -0.4, 0.7]), np.array([1.2, 0.6, 0.4, 1.7])
+    keys = rng.uniform(lo, hi, (max(2, n // 45 + 2), 4))  # a new waypoint every ~1.5 s
+    t_key = np.linspace(0, n - 1, len(keys))
+    q = np.stack([np.interp(np.arange(n), t_key, keys[:, k]) for k in range(4)], 1)
+    kernel = np.hanning(25)
+    kernel /= kernel.sum()
+    pad = np.pad(q, ((12, 12), (0, 0)), mode="edge")
+    q = np.stack([np.convolve(pad[:, k], kernel, mode="valid") for k in range(4)], 1)
+    return q + style.noise_rad * rng.standard_normal(q.shape)
+
+
+def operator_sequences(operator: int, n_sequences: int = 3, noise_deg: float = 3.0,
+                       steering: bool = False):
+    """[(angles, labels)] of one operator: gesturing arm sequences plus idle-arm ones (and, with
+    `steering`, a hand-guiding arm labelled idle, for a classifier that runs during teleop)."""
     rng = np.random.default_rng(70_000 + operator)
     style = GestureStyle.random(rng, noise_deg)
     out = []
@@ -105,4 +121,7 @@ def operator_sequences(operator: int, n_sequences: int = 3, noise_deg: float = 3
         out.append((q, lab))
     q_idle = idle_sequence(rng, style, 300)
     out.append((q_idle, np.zeros(len(q_idle), int)))
+    if steering:
+        q_s = steering_sequence(np.random.default_rng(71_000 + operator), style, 450)
+        out.append((q_s, np.zeros(len(q_s), int)))
     return out

@@ -1,4 +1,4 @@
-"""The default posture model: trained on synthetic crops on first use, then cached.
+"""The default models (posture, assembly, five-state): trained on synthetic data on first use, then cached.
 
 The cache lives in `$GESTUREARM_CACHE` (default `~/.cache/gesturearm`), one file
 per model format, so an upgrade retrains instead of loading an old pickle.
@@ -73,5 +73,47 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
         joblib.dump(clf, path)
     except OSError as exc:
         print(f"could not cache the assembly model ({exc}); it will be retrained next time",
+              file=sys.stderr)
+    return clf
+
+
+FIVE_STATE_VERSION = 2  # bump when the training data or the classifier's inputs change
+
+
+def default_five_state_model(operators: int = 10):
+    """Load the cached default five-state classifier, or train and cache it.
+
+    Trained, as it will run, on arm angles measured through depth: scripted right-arm
+    gestures of `operators` synthetic operators, each followed by a hand-guiding arm
+    (labelled idle, so that steering is not read as a gesture), rendered with ToF noise,
+    tracked, and estimated by the particle filter (~1 min on 2 cores). Without the RBF
+    feedback: on depth angles it scores better than with it (`gesturearm eval gestures`).
+    """
+    import joblib
+
+    from perception.five_state import FiveStateClassifier, FiveStateConfig
+    from perception.gesture_depth import depth_gesture_set, filled
+
+    path = cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}.joblib"
+    if path.is_file():
+        try:
+            clf = joblib.load(path)
+            if getattr(clf, "version", None) == FIVE_STATE_VERSION:
+                return clf
+        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
+            pass
+    print(f"training the default five-state gesture model on rendered operators -> {path}",
+          file=sys.stderr)
+    seqs = depth_gesture_set(range(operators), n_gestures=4, steering_frames=240)
+    clf = FiveStateClassifier(FiveStateConfig(feedback=False)).fit(
+        [(filled(s.q_pf), s.labels) for s in seqs])
+    clf.version = FIVE_STATE_VERSION
+    clf.meta = {"source": f"front view 224x171, 5 mm noise, {operators} operators, particle-filter "
+                          "angles, 4 gestures + steering each"}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        joblib.dump(clf, path)
+    except OSError as exc:
+        print(f"could not cache the five-state model ({exc}); it will be retrained next time",
               file=sys.stderr)
     return clf
