@@ -17,8 +17,12 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/gesturearm teleop --out out/teleop
 
+# CPU-bound tests run on every core (pytest-xdist, a test file per worker so module
+# fixtures are built once); the ones that time processes and networks on the wall
+# clock (marked serial) run afterwards on an otherwise idle machine.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not serial"
+	$(BIN)/python -m pytest -q -m serial
 
 lint: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[dev]'

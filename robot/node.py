@@ -26,10 +26,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from bridge.inbox import Inbox
 from bridge.keys import Keys
-from bridge.messages import HandState, RobotCommand, RobotState
+from bridge.messages import GestureState, HandState, RobotCommand, RobotState
 from bridge.transport import Node, TransportConfig
 from robot.controller import Controller, ControllerConfig, Tick
 from robot.model import ArmModel
@@ -81,12 +82,15 @@ class ControllerNode:
         self.dt_ns = round(cfg.controller.dt_s * 1e9)
         self.hand_inbox = Inbox(HandState)
         self.command_inbox = Inbox(RobotCommand)
+        self.gesture_inbox = Inbox(GestureState)
+        self._ack_until_ns: int | None = None  # the gripper's acknowledge, open until then
         self._queue: deque[tuple[int, object]] = deque()
         self._items = threading.Event()
         self.ticks = 0
         self.superseded = 0  # HandStates skipped in real time because a newer one had come
         self.seq = 0
         self.latency_ns: list[int] = []
+        self.moves: list[tuple] = []  # (t_ns, action, reason, goal position, clamped, reachable)
         self.trajectory: list[np.ndarray] = []
         self.ticks_log: list[tuple] = []  # (t_ns, dq, ddq, status code, engaged) per tick
         self.status_log: list[tuple[int, str, bool]] = []  # (t_ns, status, engaged) on change
@@ -106,6 +110,7 @@ class ControllerNode:
             keys = self.node.keys
             for side in ("left", "right"):  # the steering hand, and both for proximity
                 self.node.subscribe(keys.hand(side), self.hand_inbox, self._enqueue)
+                self.node.subscribe(keys.gesture(side), self.gesture_inbox, self._enqueue)
             self.node.subscribe(keys.robot_command, self.command_inbox, self._enqueue)
             self.node.watch_alive(cfg.perception_node,
                                   lambda up: self._enqueue("", AliveChange(up)))
@@ -149,14 +154,17 @@ class ControllerNode:
             self.proximity.on_hand(item, rx_ns)
             tcp_now = self.arm.fk(self._q_cmd)
             self._apply(self.policy.on_hand(item, rx_ns, tcp_now), item.stamp_ns)
+        elif isinstance(item, GestureState):
+            self._apply(self.policy.on_gesture(item, self.arm.fk(self._q_cmd)), 0)
         elif isinstance(item, RobotCommand):
             self._apply(self.policy.on_command(item.command), 0)
             if item.command == "home":
-                self.controller.move_to(self.arm.fk(self.arm.q_home()))
+                self._apply(Decision("home"), 0)
         elif isinstance(item, AliveChange):
             if not item.alive:  # a restarted perception node counts its seq from 1 again
                 for side in ("left", "right"):
                     self.hand_inbox.reset_seq(self.keys.hand(side))
+                    self.gesture_inbox.reset_seq(self.keys.gesture(side))
             self._apply(self.policy.on_perception_alive(item.alive), 0)
 
     def _apply(self, d: Decision, stamp_ns: int) -> None:
@@ -174,6 +182,18 @@ class ControllerNode:
         elif d.action == "hold":
             self.controller.hold()
             log.info("hold: %s", d.reason)
+        elif d.action in ("move", "home"):
+            goal = d.target if d.action == "move" else self.arm.fk(self.arm.q_home())
+            p, clamped = self.config.controller.safety.workspace.clamp(goal.translation)
+            goal = pin.SE3(goal.rotation, p)
+            ok = self.controller.move_to(goal)
+            self.moves.append((self._now_ns, d.action, d.reason, p.copy(), bool(clamped), ok))
+            log.info("%s (%s) to %s%s%s", d.action, d.reason, np.round(p, 3),
+                     " (clamped into the workspace)" if clamped else "", "" if ok else ": unreachable")
+        elif d.action == "acknowledge":
+            self.controller.set_gripper(0.0)  # a nod of the gripper: close, then open again
+            self._ack_until_ns = self._now_ns + 500_000_000
+            self.moves.append((self._now_ns, d.action, d.reason, None, False, True))
 
     _now_ns = 0
 
@@ -181,6 +201,9 @@ class ControllerNode:
         """One control tick at `now_ns` (node clock)."""
         self._now_ns = now_ns
         self._apply(self.policy.check(now_ns), 0)
+        if self._ack_until_ns is not None and now_ns >= self._ack_until_ns:
+            self.controller.set_gripper(self.config.controller.gripper_open)
+            self._ack_until_ns = None
         if self.ticks % self.config.proximity_period_ticks == 0:
             self.controller.set_speed_scale(self.proximity.scale(self._q_cmd, now_ns))
             self.min_hand_distance_m = min(self.min_hand_distance_m, self.proximity.min_distance_m)
@@ -300,7 +323,5 @@ class ControllerNode:
 
 
 def _quat_xyzw(rot: np.ndarray) -> tuple[float, float, float, float]:
-    import pinocchio as pin
-
     q = pin.Quaternion(rot).normalized()
     return (float(q.x), float(q.y), float(q.z), float(q.w))

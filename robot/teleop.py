@@ -17,6 +17,18 @@ rules are tested alone:
 After any disengage the counter of palms starts again from zero, so the arm
 resumes only on a fresh open palm, never on an old target. While engaged, the
 hand centre passes a One Euro filter (robot/filters.py) against depth noise.
+
+Dynamic gestures (GestureStates of the steering arm, already debounced by
+perception) act when they hold for `gesture_frames` messages in a row, and
+only while disengaged (an engaged hand steers; a fist lets go first):
+- pointing: the TCP moves, keeping its orientation, to `point_hover_m` above
+  where the pointing ray meets the table plane (`table_z_m`), the median of
+  those frames' spots; once per stroke (until the arm retracts or rests for
+  `rearm_idle_frames`).
+- hello: go home (`hello_action = "home"`), or only acknowledge
+  (`"acknowledge"`: the gripper closes and opens, the arm stays); once per wave.
+While the arm's state is preparation, pointing or hello, open palms do not
+count toward engaging: a palm raised to wave is not a clutch.
 """
 
 from __future__ import annotations
@@ -27,7 +39,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from bridge.messages import HandState
+from bridge.geometry import ray_plane
+from bridge.messages import GestureState, HandState
 from robot.filters import OneEuro
 
 
@@ -48,12 +61,24 @@ class TeleopConfig:
     filter_beta: float = 4.0
     engage_min_z_m: float = 0.25  # [m] world height (above the robot's table top) the palm
     # must be raised to: a relaxed, hanging hand is an open hand too, at about table height
+    gesture_frames: int = 4  # consecutive GestureStates of one gesture before it acts
+    point_hover_m: float = 0.15  # [m] the TCP goes this far above the pointed spot
+    table_z_m: float = 0.0  # [m] world height of the table the operator points at
+    hello_action: str = "home"  # "home" or "acknowledge"
+    rearm_idle_frames: int = 30  # a new stroke acts after a retraction or this many idle states
+    # (a held pointing arm is read as idle now and then: that does not end the stroke)
+
+    def __post_init__(self):
+        if self.hello_action not in ("home", "acknowledge"):
+            raise ValueError(f"hello_action must be 'home' or 'acknowledge', got {self.hello_action!r}")
+        if self.gesture_frames < 1:
+            raise ValueError(f"gesture_frames must be >= 1, got {self.gesture_frames}")
 
 
 class Decision(NamedTuple):
     """What the controller should do after an input."""
 
-    action: str  # "none", "target", "hold"
+    action: str  # "none", "target", "hold", "move" (a far move to target), "home", "acknowledge"
     target: pin.SE3 | None = None
     reason: str = ""
 
@@ -77,6 +102,11 @@ class TeleopPolicy:
         self._last_centre: np.ndarray | None = None
         self._last_palm: np.ndarray | None = None
         self.engage_count = 0
+        self.gesture_state = "idle"  # the steering arm's newest GestureState
+        self._g_count = 0
+        self._spots: list[np.ndarray] = []
+        self._acted = False  # this stroke has been acted on
+        self.gesture_actions: list[tuple[int, str, np.ndarray | None]] = []  # (stamp, action, spot)
         c = self.config
         self._filter = OneEuro(c.filter_min_cutoff_hz, c.filter_beta) if c.filter_min_cutoff_hz > 0 else None
 
@@ -105,7 +135,8 @@ class TeleopPolicy:
             smooth = self._filter(centre, msg.stamp_ns) if self._filter else centre
             return Decision("target", self._target(smooth, msg.orientation))
         steady = self._last_palm is None or np.linalg.norm(centre - self._last_palm) <= cfg.engage_max_step_m
-        if confident and msg.posture == "palm" and centre[2] >= cfg.engage_min_z_m:
+        gesturing = self.gesture_state in ("preparation", "pointing", "hello")
+        if confident and msg.posture == "palm" and centre[2] >= cfg.engage_min_z_m and not gesturing:
             self._palms = self._palms + 1 if steady else 1
             self._last_palm = centre
             if self._palms >= cfg.engage_frames:
@@ -119,6 +150,41 @@ class TeleopPolicy:
                 return Decision("target", self._target(centre, msg.orientation))
         else:
             self._palms, self._last_palm = 0, None
+        return NONE
+
+    def on_gesture(self, msg: GestureState, tcp_now: pin.SE3) -> Decision:
+        """A validated GestureState; `tcp_now` is the commanded TCP pose."""
+        cfg = self.config
+        if msg.side != cfg.side:
+            return NONE
+        spot = None
+        if msg.state == "pointing" and msg.ray_origin is not None:
+            spot = ray_plane(np.asarray(msg.ray_origin), np.asarray(msg.ray_direction), cfg.table_z_m)
+        state = msg.state if (msg.state != "pointing" or spot is not None) else "preparation"
+        if state == self.gesture_state:
+            self._g_count += 1
+        else:
+            self.gesture_state, self._g_count, self._spots = state, 1, []
+        if state == "retraction" or (state == "idle" and self._g_count >= cfg.rearm_idle_frames):
+            self._acted = False  # the stroke is over: the next one may act
+        if spot is not None:
+            self._spots.append(spot)
+        if self._acted or self._g_count < cfg.gesture_frames:
+            return NONE
+        if self.engaged:  # an engaged hand steers; gestures act from a disengaged arm
+            return NONE
+        if state == "hello":
+            self._acted = True
+            self.gesture_actions.append((msg.stamp_ns, "hello", None))
+            if cfg.hello_action == "acknowledge":
+                return Decision("acknowledge", None, "hello")
+            return Decision("home", None, "hello")
+        if state == "pointing":
+            self._acted = True
+            p = np.median(np.array(self._spots[-cfg.gesture_frames:]), axis=0)
+            self.gesture_actions.append((msg.stamp_ns, "pointing", p))
+            p = p + np.array([0.0, 0.0, cfg.point_hover_m])
+            return Decision("move", pin.SE3(tcp_now.rotation, p), "pointing")
         return NONE
 
     def _target(self, centre: np.ndarray, quat_xyzw) -> pin.SE3:

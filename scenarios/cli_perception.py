@@ -33,6 +33,12 @@ def _perception(args: argparse.Namespace) -> int:
 
         posture = default_posture_model()
     per = Perception(posture)
+    gestures = None
+    if not args.no_gestures:
+        from perception.arm_gestures import ArmGestures
+        from perception.model_cache import default_five_state_model
+
+        gestures = ArmGestures(default_five_state_model())
     node = None
     if args.publish:
         from bridge.transport import Node
@@ -59,6 +65,12 @@ def _perception(args: argparse.Namespace) -> int:
             if node is not None:
                 for msg in per.to_hand_states(res, "world" if frame.frame_id != "camera" else "camera"):
                     node.publish(node.keys.hand(msg.side), msg)
+            if gestures is not None and frame.frame_id != "camera":  # angles need the world frame
+                g = gestures.update(frame, res.head_world, {s: h.p_world if h.detected else None
+                                                            for s, h in res.hands.items()})
+                if node is not None:
+                    for msg in gestures.messages(g, frame.stamp_ns):
+                        node.publish(node.keys.gesture(msg.side), msg)
             if dump is not None:
                 dump.write(json.dumps(dump_line(i, res, frame)) + "\n")
             if args.video:
@@ -221,8 +233,10 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     """Register the perception subcommands."""
     p = sub.add_parser("perception", help="the perception node: depth frames in, hands out",
                        description="Tracks both hands in each depth frame (geodesic extremities "
-                       "from the head), classifies palm/fist, and optionally publishes HandStates "
-                       "over Zenoh (--publish), writes a video (--video) and one JSON line per "
+                       "from the head), classifies palm/fist, tracks the right arm (particle "
+                       "filter) and its dynamic gesture (idle/preparation/pointing/hello/"
+                       "retraction), and optionally publishes HandStates and GestureStates over "
+                       "Zenoh (--publish), writes a video (--video) and one JSON line per "
                        "frame (--dump). Recorded folders hold 16-bit PNGs and a camera.json "
                        "{fx, fy, cx, cy, depth_unit_m[, T_world_camera]}.")
     p.add_argument("--source", default="synthetic:teleop",
@@ -236,9 +250,13 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     p.add_argument("--sr305", action="store_true", help="use the SR305 intrinsics (shared data)")
     p.add_argument("--posture-model", default=None, help="a model from `train posture`")
     p.add_argument("--no-posture", action="store_true", help="skip palm/fist (posture unknown)")
+    p.add_argument("--no-gestures", action="store_true",
+                   help="skip the dynamic gestures (particle-filter arm angles -> five-state "
+                   "classifier -> GestureState; on by default for frames with a world pose)")
     p.add_argument("--video", default=None, help="write an MP4 of the tracked hands")
     p.add_argument("--dump", default=None, help="write one JSON line per frame")
-    p.add_argument("--publish", action="store_true", help="publish HandStates over Zenoh")
+    p.add_argument("--publish", action="store_true",
+                   help="publish HandStates (and GestureStates) over Zenoh")
     p.add_argument("--wait-subscriber", type=float, default=0.0,
                    help="with --publish: wait up to S seconds for a subscriber first")
     p.add_argument("--realtime", action="store_true", help="pace frames at --fps, wall-clock stamps")

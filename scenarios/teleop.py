@@ -24,6 +24,8 @@ except ModuleNotFoundError:  # Python 3.10
 
 from bridge.errors import GesturearmError
 from bridge.messages import encode
+from bridge.geometry import ray_plane
+from perception.arm_gestures import ArmGestures
 from perception.noise import TofNoise
 from perception.pipeline import Perception
 from perception.scene import Camera, SceneConfig, SceneRenderer
@@ -34,6 +36,9 @@ from robot.sim import SimWorld
 from robot.teleop import TeleopConfig
 from scenarios import teleop_script as script
 from scenarios.report import limit_violations
+
+
+POINT_TOLERANCE_M = 0.10  # [m] the TCP over the pointed spot: about a hand's width
 
 
 @dataclass
@@ -62,22 +67,25 @@ class TeleopRunConfig:
 
 
 def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
-                 posture=None) -> dict:
+                 posture=None, five_state=None) -> dict:
     """One lockstep session; writes metrics.json, report.md and PNGs into out_dir."""
-    from perception.model_cache import default_posture_model
+    from perception.model_cache import default_five_state_model, default_posture_model
 
     out_dir.mkdir(parents=True, exist_ok=True)
     posture = posture or default_posture_model()
+    five_state = five_state or default_five_state_model()
     camera = Camera.front(cfg.resolution, operator_x=OPERATOR_X)
     noise = TofNoise(sigma_1m=cfg.noise_mm / 1000) if cfg.noise_mm else TofNoise.clean()
     renderer = SceneRenderer(camera, SceneConfig(noise=noise))
     op = default_operator()
     rng = np.random.default_rng(cfg.seed)
     per = Perception(posture)
+    gestures = ArmGestures(five_state)
     world = SimWorld()
     node = ControllerNode(ControllerNodeConfig(teleop=TeleopConfig(scale=cfg.scale)),
                           world=world, connect=False)
-    key = {s: f"gesturearm/default/perception/hand/{s}" for s in ("left", "right")}
+    key = {s: node.keys.hand(s) for s in ("left", "right")}
+    gkey = {s: node.keys.gesture(s) for s in ("left", "right")}
     frames_log, tcp_log = [], []
     writer = None
     n_frames = int(cfg.duration_s * cfg.fps)
@@ -101,6 +109,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
             if down:  # perception restarts: a new node, seq from 1 again
                 down = False
                 per = Perception(posture)
+                gestures = ArmGestures(five_state)
                 node.deliver(AliveChange(True), t_frame)
             rf = renderer.render(op, m.pose, t_frame, rng)
             res = per.process(rf.frame)
@@ -108,12 +117,23 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                 got = node.hand_inbox.offer(key[msg.side], encode(msg))
                 if got is not None:
                     node.deliver(got, t_frame)
+            g = gestures.update(rf.frame, res.head_world,
+                                {s: h.p_world if h.detected else None for s, h in res.hands.items()})
+            for msg in gestures.messages(g, rf.frame.stamp_ns):
+                got = node.gesture_inbox.offer(gkey[msg.side], encode(msg))
+                if got is not None:
+                    node.deliver(got, t_frame)
             right = res.hands["right"]
+            truth = rf.hands["right"]
+            spot = ray_plane(truth.centre, (truth.centre - truth.shoulder)
+                             / np.linalg.norm(truth.centre - truth.shoulder), 0.0)
             frames_log.append({
                 "t": t, "phase": m.phase, "posture_true": m.posture,
                 "hand_true": rf.hands["right"].centre.tolist(), "in_view": m.hand_in_view,
                 "detected": bool(right.detected), "hand_est": right.p_world.tolist(),
                 "posture_est": right.posture, "engaged": node.policy.engaged,
+                "gesture_est": g["right"].state, "gesture_raw": g["right"].raw_state,
+                "spot_true": spot.tolist() if spot is not None and m.phase == "pointing" else None,
                 "perception_ms": res.stage_ms["total"]})
             if video:
                 writer = _video_frame(writer, out_dir / "teleop.mp4", rf.frame, res, world, cfg.fps)
@@ -169,7 +189,7 @@ def teleop_metrics(node: ControllerNode, frames_log: list, tcp_log: list,
     tcp = np.array([r[1] for r in tcp_log])
     track = _tracking(frames_log, tcp_t, tcp, engaged, T, cfg.scale)
     stops = _stop_times(T, DQ, engaged)
-    actions = _gesture_actions(frames_log, T, engaged, status, DQ)
+    actions = _gesture_actions(frames_log, T, engaged, status, DQ, node, tcp_log)
     names = {int(s): s.label for s in Status}
     counts = {names[int(s)]: int(n) for s, n in zip(*np.unique(status, return_counts=True))}
     per_ms = [f["perception_ms"] for f in frames_log]
@@ -185,6 +205,7 @@ def teleop_metrics(node: ControllerNode, frames_log: list, tcp_log: list,
                           "p99": round(float(np.percentile(per_ms, 99)), 2)},
         "latency_ms": "measured in --realtime mode (separate processes over Zenoh)",
         "dropped_messages": dict(node.hand_inbox.dropped),
+        "gesture_moves": sum(1 for mv in node.moves if mv[2] in ("pointing", "hello")),
         "min_hand_robot_distance_m": (round(float(node.min_hand_distance_m), 3)
                                       if np.isfinite(node.min_hand_distance_m) else None),
     }
@@ -251,15 +272,27 @@ def _stop_times(T, DQ, engaged) -> dict:
     return {"p50": round(float(np.median(out)), 1), "max": round(float(np.max(out)), 1), "n": len(out)}
 
 
-def _gesture_actions(frames_log, T, engaged, status, DQ) -> dict:
-    """For each scripted event: was it recognised (by perception) and acted on (by the arm)?"""
+def _gesture_actions(frames_log, T, engaged, status, DQ, node=None, tcp_log=None) -> dict:
+    """For each scripted event: was it recognised (by perception) and acted on (by the arm)?
+
+    Pointing: recognised = the share of the stroke's frames perception labelled pointing;
+    acted = the arm moved for it and rests above the true spot (where the true shoulder ->
+    hand ray meets the table), `spot_error_m` = horizontal distance TCP - true spot.
+    Hello: recognised likewise; acted = the arm went home and rests there (within 1 cm).
+    """
     ft = np.array([f["t"] for f in frames_log])
     out = {}
     for i, (t0, event, reaction) in enumerate(script.EVENTS):
         t1 = script.EVENTS[i + 1][0] if i + 1 < len(script.EVENTS) else script.DURATION_S
         sel = (T >= t0) & (T < t1)
         fsel = (ft >= t0) & (ft < t1)
-        if event in ("palm", "fist"):
+        row = {"expected": reaction}
+        if event in ("pointing", "hello"):
+            s0, s1 = script.GESTURE_PHASES[event]
+            stroke = [f for f in frames_log if s0 <= f["t"] < s1]
+            recog = float(np.mean([f["gesture_est"] == event for f in stroke])) if stroke else 0.0
+            row.update(_gesture_result(event, t0, t1, stroke, node, tcp_log))
+        elif event in ("palm", "fist"):
             recog = float(np.mean([f["posture_est"] == event for f, s in zip(frames_log, fsel)
                                    if s and f["detected"] and f["in_view"]] or [0.0]))
         elif event == "hand_lost":
@@ -269,17 +302,41 @@ def _gesture_actions(frames_log, T, engaged, status, DQ) -> dict:
             recog = 1.0  # the restart is a fact, not a recognition
         if reaction == "engage":
             acted = bool(np.any(engaged[sel]))
+        elif reaction in ("point", "home"):
+            acted = row.pop("_acted")
         else:  # stop / hold: disengaged and at rest before the next event
             tail = sel & (T > t0 + 1.0) if t1 - t0 > 1.2 else sel & (T > t1 - 0.1)
             acted = bool(np.any(sel) and not engaged[sel][-1]
                          and np.abs(DQ[tail]).max() < 1e-3 if np.any(tail) else False)
-        out[f"{t0:g}s {event}"] = {"expected": reaction, "recognised": round(recog, 3),
-                                   "acted": acted}
-    for g in ("pointing", "hello"):
-        out[g] = {"expected": "move above the pointed spot" if g == "pointing" else "go home",
-                  "recognised": None, "acted": None,
-                  "note": "needs the dynamic-gesture classifier (issue 5); not in this run"}
+        row.update(recognised=round(recog, 3), acted=acted)
+        out[f"{t0:g}s {event}"] = row
     return out
+
+
+def _gesture_result(event, t0, t1, stroke, node, tcp_log) -> dict:
+    """Did the arm act on a pointing / hello between t0 and t1, and where did it end?"""
+    if node is None or not tcp_log:
+        return {"_acted": False}
+    moves = [m for m in node.moves if t0 * 1e9 <= m[0] < t1 * 1e9 and m[2] == event]
+    t_end = round((t1 - 0.05) * 1e9)
+    i = min(np.searchsorted([r[0] for r in tcp_log], t_end), len(tcp_log) - 1)
+    tcp = np.asarray(tcp_log[i][1])
+    res = {"moves": len(moves), "tcp_end": np.round(tcp, 3).tolist()}
+    if event == "pointing":
+        spots = np.array([f["spot_true"] for f in stroke if f["spot_true"] is not None])
+        if not len(spots):
+            return {**res, "_acted": False}
+        spot = np.median(spots, axis=0)
+        err = float(np.linalg.norm(tcp[:2] - spot[:2]))
+        res.update(spot_true=np.round(spot, 3).tolist(), spot_error_m=round(err, 3),
+                   goal=np.round(moves[0][3], 3).tolist() if moves else None,
+                   clamped=bool(moves[0][4]) if moves else None)
+        res["_acted"] = bool(moves) and err <= POINT_TOLERANCE_M
+    else:
+        home = node.arm.fk(node.arm.q_home()).translation
+        res["home_error_m"] = round(float(np.linalg.norm(tcp - home)), 4)
+        res["_acted"] = bool(moves) and res["home_error_m"] <= 0.01
+    return res
 
 
 # -- outputs ------------------------------------------------------------------------------
@@ -334,7 +391,12 @@ def report_md(metrics: dict, cfg: TeleopRunConfig) -> str:
              f"- perception per frame: {metrics['perception_ms']} ms", "",
              "| event | expected | recognised | acted |", "| --- | --- | --- | --- |"]
     for k, v in metrics["gesture_actions"].items():
-        lines.append(f"| {k} | {v['expected']} | {v['recognised']} | {v['acted']} |")
+        note = ""
+        if "spot_error_m" in v:
+            note = f" (TCP {v['spot_error_m'] * 100:.1f} cm from the true spot {v['spot_true']})"
+        elif "home_error_m" in v:
+            note = f" (TCP {v['home_error_m'] * 1000:.1f} mm from home)"
+        lines.append(f"| {k} | {v['expected']} | {v['recognised']} | {v['acted']}{note} |")
     lines += ["", "![teleop](teleop.png)", ""]
     return "\n".join(lines)
 

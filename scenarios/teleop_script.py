@@ -12,6 +12,11 @@
 | 18.5 | 19.1 | perception restarts (no frames, liveliness lost) | stop (perception_lost) |
 | 19.1 | 22 | open palm, moves | resume on a fresh palm, follow |
 | 22 | 24 | fist | hold |
+| 24 | 26 | lowered to rest (still a fist), then idle, the hand hanging open | stay |
+| 26 | 29.8 | points at the table (the arm straightens toward a spot; the hand closed, as a pointing hand) | move the TCP 15 cm above the spot where the ray meets the table |
+| 29.8 | 31 | retracted to rest, idle | stay |
+| 31 | 34.4 | waves hello (open palm at head height, the forearm swinging) | go home |
+| 34.4 | 36 | idle | stay |
 """
 
 from __future__ import annotations
@@ -25,14 +30,28 @@ from perception.poses import face_pronation
 from perception.scene import FLOOR_Z, Camera
 from perception.scripts import OPERATOR_X
 
-DURATION_S = 24.0
+DURATION_S = 36.0
 PERCEPTION_DOWN = (18.5, 19.1)  # [s] the perception node is gone
 EVENTS = [  # (time, event, expected reaction)
     (0.0, "palm", "engage"), (12.0, "fist", "hold"), (14.0, "palm", "engage"),
     (15.5, "hand_lost", "stop"), (17.0, "palm", "engage"),
     (PERCEPTION_DOWN[0], "perception_restart", "stop"), (PERCEPTION_DOWN[1], "palm", "engage"),
-    (22.0, "fist", "hold"),
+    (22.0, "fist", "hold"), (26.0, "pointing", "point"), (31.0, "hello", "home"),
 ]
+REST = np.array([0.05, 0.12, 0.0, 0.25])  # the arm hanging (as gesture_motion's rest)
+POINT = np.array([1.05, 0.0, 0.0, 0.05])  # straight, down toward the table
+HELLO = np.array([0.55, 1.0, 0.0, 1.55])  # upper arm out, forearm up
+WAVE_HZ, WAVE_RAD = 2.0, 0.5
+GESTURE_PHASES = {"pointing": (26.8, 29.0), "hello": (31.7, 33.7)}  # the strokes [s]
+
+
+def _min_jerk(a: float) -> float:
+    a = min(max(a, 0.0), 1.0)
+    return 10 * a ** 3 - 15 * a ** 4 + 6 * a ** 5
+
+
+def _between(q0: np.ndarray, q1: np.ndarray, t: float, t0: float, t1: float) -> np.ndarray:
+    return q0 + _min_jerk((t - t0) / (t1 - t0)) * (q1 - q0)
 
 
 @dataclass(frozen=True)
@@ -68,7 +87,29 @@ def _arm(u: float) -> tuple[np.ndarray, str, str, bool]:
         w = 2 * np.pi * (u - 17.0) / 10.0
         return base + np.array([-0.15 + 0.2 * np.sin(w), 0.15 * np.sin(2 * w), 0, 0]), "palm", \
             "follow", True
-    return base + np.array([0.05, 0, 0, 0]), "fist", "hold", True
+    if u < 24.0:
+        return base + np.array([0.05, 0, 0, 0]), "fist", "hold", True
+    hold = base + np.array([0.05, 0, 0, 0])
+    if u < 24.8:  # lowered as a fist: an open palm at chest height would engage
+        return _between(hold, REST, u, 24.0, 24.8), "fist", "lower", True
+    if u < 26.0:
+        return REST.copy(), "palm", "idle", True
+    if u < 26.8:
+        return _between(REST, POINT, u, 26.0, 26.8), "fist", "preparation", True
+    if u < 29.0:
+        return POINT.copy(), "fist", "pointing", True
+    if u < 29.8:
+        return _between(POINT, REST, u, 29.0, 29.8), "palm", "retraction", True
+    if u < 31.0:
+        return REST.copy(), "palm", "idle", True
+    if u < 31.7:
+        return _between(REST, HELLO, u, 31.0, 31.7), "palm", "preparation", True
+    if u < 33.7:
+        w = WAVE_RAD * np.sin(2 * np.pi * WAVE_HZ * (u - 31.7))
+        return HELLO + np.array([0.0, 0.0, w, 0.0]), "palm", "hello", True
+    if u < 34.4:
+        return _between(HELLO, REST, u, 33.7, 34.4), "palm", "retraction", True
+    return REST.copy(), "palm", "idle", True
 
 
 def moment(t: float, op: Operator, camera: Camera) -> Moment:

@@ -48,3 +48,12 @@ def assembly_model():
     from perception.model_cache import default_assembly_model
 
     return default_assembly_model()
+
+
+@pytest.fixture(scope="session")
+def five_state_model():
+    """The default five-state classifier (trained on rendered front-view operators, ~1 min on
+    2 cores, then cached under GESTUREARM_CACHE)."""
+    from perception.model_cache import default_five_state_model
+
+    return default_five_state_model()

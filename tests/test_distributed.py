@@ -20,6 +20,8 @@ from bridge.inbox import Inbox
 from bridge.messages import HandState
 from bridge.transport import Node, TransportConfig, free_tcp_port
 
+pytestmark = pytest.mark.serial  # processes and links timed on the wall clock
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = {**os.environ, "PYTHONPATH": ROOT}
 CLI = [sys.executable, "-m", "scenarios.cli"]

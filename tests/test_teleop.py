@@ -119,3 +119,66 @@ def test_one_euro_filter_cuts_noise_on_a_still_hand_and_lags_little_on_a_moving_
     out = [f(np.array([v * i / 30, 0, 0]), i * 33_333_333) for i in range(90)]
     lag_m = v * 89 / 30 - out[-1][0]
     assert lag_m < 0.5 * v * 0.1  # under 50 ms of lag at 0.5 m/s
+
+
+# -- dynamic gestures ------------------------------------------------------------------------
+def gesture(seq, state, ray=None):
+    from bridge.messages import GestureState
+
+    o, d = (None, None) if ray is None else ray
+    return GestureState(seq * 33 * MS, seq, "right", state, {state: 0.9}, o, d)
+
+
+DOWN45 = ((1.5, 0.2, 0.5), (-np.sqrt(0.5), 0.0, -np.sqrt(0.5)))  # meets z = 0 at (1.0, 0.2, 0)
+
+
+def test_pointing_moves_the_tcp_above_where_the_ray_meets_the_table_once_per_stroke():
+    pol = TeleopPolicy(TeleopConfig(gesture_frames=4, point_hover_m=0.15))
+    out = [pol.on_gesture(gesture(i, "pointing", DOWN45), TCP) for i in range(1, 10)]
+    moves = [d for d in out if d.action == "move"]
+    assert len(moves) == 1 and out[3].action == "move"  # on the 4th message, not before
+    np.testing.assert_allclose(moves[0].target.translation, [1.0, 0.2, 0.15], atol=1e-12)
+    np.testing.assert_allclose(moves[0].target.rotation, TCP.rotation)  # the tool keeps its attitude
+    # a held pointing arm read as idle for a moment does not start a new stroke
+    pol.on_gesture(gesture(10, "idle"), TCP)
+    assert all(pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action == "none"
+               for i in range(11, 16))
+    # after a retraction, the next stroke acts again
+    pol.on_gesture(gesture(16, "retraction"), TCP)
+    assert [pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action
+            for i in range(17, 21)][-1] == "move"
+
+
+def test_pointing_without_a_ray_or_at_the_sky_does_nothing():
+    pol = TeleopPolicy(TeleopConfig(gesture_frames=2))
+    up = ((1.5, 0.0, 0.5), (-np.sqrt(0.5), 0.0, np.sqrt(0.5)))
+    assert all(pol.on_gesture(gesture(i, "pointing"), TCP).action == "none" for i in range(1, 6))
+    assert all(pol.on_gesture(gesture(i, "pointing", up), TCP).action == "none" for i in range(6, 12))
+
+
+def test_hello_goes_home_or_acknowledges_and_gestures_are_ignored_while_engaged():
+    pol = TeleopPolicy(TeleopConfig(gesture_frames=3))
+    engage(pol)
+    assert all(pol.on_gesture(gesture(i, "hello"), TCP).action == "none" for i in range(4, 10))
+    assert all(pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action == "none"
+               for i in range(10, 16))
+    pol.on_hand(hand(16, posture="fist"), 16 * 33 * MS, TCP)
+    acts = [pol.on_gesture(gesture(i, "hello"), TCP).action for i in range(17, 22)]
+    assert acts.count("home") == 1
+    ack = TeleopPolicy(TeleopConfig(gesture_frames=3, hello_action="acknowledge"))
+    acts = [ack.on_gesture(gesture(i, "hello"), TCP).action for i in range(1, 6)]
+    assert acts.count("acknowledge") == 1 and "home" not in acts
+    with pytest.raises(ValueError, match="hello_action"):
+        TeleopConfig(hello_action="dance")
+
+
+def test_a_palm_raised_to_wave_does_not_engage():
+    pol = TeleopPolicy(TeleopConfig(gesture_frames=3))
+    for i in range(1, 4):
+        pol.on_gesture(gesture(i, "hello"), TCP)
+    engage(pol, 6, start=4)
+    assert not pol.engaged
+    for i in range(10, 50):
+        pol.on_gesture(gesture(i, "idle"), TCP)
+    engage(pol, 3, start=50)
+    assert pol.engaged

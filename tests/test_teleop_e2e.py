@@ -8,15 +8,16 @@ import sys
 
 import pytest
 
-from scenarios.teleop import TeleopRunConfig, run_lockstep
+from scenarios.teleop import POINT_TOLERANCE_M, TeleopRunConfig, run_lockstep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @pytest.fixture(scope="module")
-def session(tmp_path_factory, posture_model):
+def session(tmp_path_factory, posture_model, five_state_model):
     out = tmp_path_factory.mktemp("teleop")
-    return run_lockstep(TeleopRunConfig(), out, posture=posture_model), out
+    return run_lockstep(TeleopRunConfig(), out, posture=posture_model,
+                        five_state=five_state_model), out
 
 
 def test_the_arm_follows_an_engaged_hand_within_centimetres(session):
@@ -37,6 +38,21 @@ def test_every_scripted_event_is_acted_on_and_no_limit_is_broken(session):
     assert m["stop_time_ms"]["n"] >= 4 and m["stop_time_ms"]["p50"] < 600
 
 
+def test_the_tcp_goes_over_the_pointed_spot_and_hello_sends_it_home(session):
+    m, _ = session
+    point, hello = m["gesture_actions"]["26s pointing"], m["gesture_actions"]["31s hello"]
+    # the true spot: where the renderer's shoulder -> hand ray meets the table
+    assert point["moves"] == 1 and point["recognised"] > 0.5, point
+    assert point["spot_error_m"] <= POINT_TOLERANCE_M and point["acted"], point
+    assert abs(point["tcp_end"][2] - 0.15) < 0.01  # hovering 15 cm above the table
+    assert hello["moves"] == 1 and hello["acted"] and hello["home_error_m"] < 0.01, hello
+    # no gesture fired anywhere else in the session
+    others = [k for k, v in m["gesture_actions"].items() if v.get("moves") and k not in
+              ("26s pointing", "31s hello")]
+    assert not others and m["gesture_moves"] == 2, m["gesture_moves"]
+
+
+@pytest.mark.serial
 def test_a_short_realtime_run_with_separate_processes_reports_latency(tmp_path):
     env = {**os.environ, "PYTHONPATH": ROOT}
     r = subprocess.run([sys.executable, "-m", "scenarios.cli", "teleop", "--realtime",

@@ -16,6 +16,8 @@ from bridge.keys import Keys
 from bridge.messages import HandState
 from bridge.transport import Node, TransportConfig, TransportError, free_tcp_port
 
+pytestmark = pytest.mark.serial  # processes and links timed on the wall clock
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 PUBLISHER = """
