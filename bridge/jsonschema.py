@@ -17,7 +17,8 @@ _CHOICES = {
     ("HandState", "side"): m.SIDES, ("HandState", "posture"): m.POSTURES,
     ("GestureState", "side"): m.SIDES, ("GestureState", "state"): m.GESTURE_STATES,
     ("AssemblyStep", "gesture"): m.ASSEMBLY_GESTURES, ("RobotState", "mode"): m.ROBOT_MODES,
-    ("RobotCommand", "command"): m.COMMANDS,
+    ("RobotCommand", "command"): m.COMMANDS, ("CellState", "state"): m.CELL_STATES,
+    ("CellState", "previous"): m.CELL_STATES, ("CellState", "policy"): m.CELL_POLICIES,
 }
 
 

@@ -24,6 +24,7 @@ class Keys:
         self.assembly = f"{base}/perception/assembly"
         self.robot_state = f"{base}/robot/state"
         self.robot_command = f"{base}/robot/command"
+        self.cell_state = f"{base}/robot/cell"
         self.alive_all = f"{base}/alive/*"
         self._base = base
 

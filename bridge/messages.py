@@ -34,6 +34,8 @@ ASSEMBLY_GESTURES = ("none", "G1", "G2", "G3", "G4", "G5")
 ASSEMBLY_TASK = ("G1", "G2", "G3", "G4", "G1", "G3", "G4", "G5")
 ROBOT_MODES = ("hold", "servo", "move", "follow", "home", "stop")
 COMMANDS = ("follow", "hold", "home", "stop")
+CELL_STATES = ("idle", "fetching", "paused")
+CELL_POLICIES = ("anticipative", "reactive")
 
 
 class InvalidMessage(GesturearmError):
@@ -263,10 +265,41 @@ class RobotCommand:
         )
 
 
+@dataclass(frozen=True)
+class CellState:
+    """The assembly cell's state machine after a transition or an unusual event."""
+
+    TYPE: ClassVar[str] = "CellState"
+    stamp_ns: int
+    seq: int
+    state: str  # CELL_STATES
+    previous: str  # the state before (equal to `state` for an event)
+    why: str  # the transition's cause, or the event's name
+    policy: str  # CELL_POLICIES
+    step_index: int  # the expected step of the task (ASSEMBLY_TASK)
+    cycle: int
+    event: bool = False  # an unusual event (then `reaction` says what the cell does about it)
+    reaction: str = ""
+    job: str = ""  # the fetch under way, "component->slot", or ""
+
+    @classmethod
+    def _check(cls, d: dict) -> dict:
+        step = _int(d, "step_index")
+        if step >= len(ASSEMBLY_TASK):
+            _fail("out_of_range", f"'step_index' must be < {len(ASSEMBLY_TASK)}, got {step}")
+        return dict(
+            stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"), state=_str(d, "state", CELL_STATES),
+            previous=_str(d, "previous", CELL_STATES), why=_str(d, "why"),
+            policy=_str(d, "policy", CELL_POLICIES), step_index=step, cycle=_int(d, "cycle"),
+            event=_bool(d, "event"), reaction=_str(d, "reaction"), job=_str(d, "job"),
+        )
+
+
 MESSAGE_TYPES: dict[str, type] = {
-    cls.TYPE: cls for cls in (HandState, GestureState, AssemblyStep, RobotState, RobotCommand)
+    cls.TYPE: cls for cls in (HandState, GestureState, AssemblyStep, RobotState, RobotCommand,
+                              CellState)
 }
-Message = HandState | GestureState | AssemblyStep | RobotState | RobotCommand
+Message = HandState | GestureState | AssemblyStep | RobotState | RobotCommand | CellState
 
 
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {

@@ -33,9 +33,10 @@ Unusual events, each with its reaction (all logged, counted, published):
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState
+from bridge.messages import ASSEMBLY_TASK, AssemblyStep, CellState, HandState
 
 TAKES = {0: ("c1", "right"), 1: ("c2", "left"), 4: ("c3", "right")}  # step -> (component, slot)
 
@@ -85,6 +86,8 @@ class AssemblyCell:
         self.config = config or CellConfig()
         self.task = task
         self.log = CellLog()
+        self.publish: Callable[[CellState], None] | None = None  # every transition and event
+        self._seq = 0
         self.state = "idle"  # idle | fetching | paused
         self.step, self.cycle, self.active, self.progress = 0, 0, False, 0.0
         self._step_since = 0.0
@@ -271,8 +274,19 @@ class AssemblyCell:
     def _event(self, name: str, reaction: str) -> None:
         self.log.events.append((self._now, name, reaction))
         self.log.counts[name] += 1
+        self._emit(self.state, name, True, reaction)
 
     def _set_state(self, new: str, why: str) -> None:
         if new != self.state:
             self.log.transitions.append((self._now, self.state, new, why))
-            self.state = new
+            previous, self.state = self.state, new
+            self._emit(previous, why, False, "")
+
+    def _emit(self, previous: str, why: str, event: bool, reaction: str) -> None:
+        if self.publish is None:
+            return
+        self._seq += 1
+        job = f"{self.job.component}->{self.job.slot}" if self.job is not None else ""
+        self.publish(CellState(max(0, round(self._now * 1e9)), self._seq, self.state, previous,
+                               why, self.config.policy, min(self.step, len(self.task) - 1),
+                               self.cycle, event, reaction, job))

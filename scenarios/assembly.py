@@ -87,6 +87,7 @@ class RunResult:
     timed_out: bool
     plan: dict = None  # cycle -> deviations planned in it
     min_true_at: tuple | None = None  # (t, side, robot phase) of the closest approach
+    cell_states: list = field(default_factory=list)  # every CellState the cell published
 
 
 def _truth_messages(operator: AssemblyOperator, pose, now_ns: int, seq: int):
@@ -127,8 +128,13 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(p - (a + t * ab)))
 
 
-def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
-    """One policy over `config.cycles` cycles; `clf` is the assembly classifier."""
+def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
+    """One policy over `config.cycles` cycles; `clf` is the assembly classifier.
+
+    Every state change and unusual event of the cell becomes a CellState, encoded and
+    decoded as on the wire, kept in the result and, with `publish(key, msg)` (e.g. a Zenoh
+    node's), published on `gesturearm/<cell>/robot/cell`.
+    """
     wall0 = time.perf_counter()
     view = config.view
     plan = deviation_plan(config.cycles) if config.deviations else {}
@@ -142,6 +148,14 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
         percep = AssemblyPerception(clf, HEADING, renderer.render_background(5, rng))
     last_truth = (0, "none")
     cell = AssemblyCell(CellConfig(policy=config.policy))
+    cell_states: list = []
+
+    def _publish_cell(msg) -> None:
+        cell_states.append(decode(encode(msg)))
+        if publish is not None:
+            publish(msg)
+
+    cell.publish = _publish_cell
     with SimWorld(SimConfig(parts=())) as world:
         robot = CellRobot(world)
         dt = robot.cfg.dt_s
@@ -237,7 +251,8 @@ def run(config: AssemblyConfig, clf, progress=None) -> RunResult:
         return RunResult(config.policy, operator, phases, cell.log, step_log, min_true, min_seen,
                          robot.slowdowns, robot.stops, np.array(rec.q), np.array(rec.dq),
                          np.array(rec.ddq), drops, refetches, k * dt,
-                         time.perf_counter() - wall0, frame_ms, timed_out, plan, min_true_at)
+                         time.perf_counter() - wall0, frame_ms, timed_out, plan, min_true_at,
+                         cell_states)
 
 
 def step_accuracy(res: RunResult, tol_s: float = 1.5) -> tuple[float, int, int]:

@@ -97,8 +97,12 @@ def run_metrics(res: RunResult) -> dict:
                             arm.limits.v_max, cfg.a_max, cfg.j_max, cfg.dt_s) if len(res.q) > 2 \
         else {}
     r = lambda v: round(float(v), 3)  # noqa: E731
+    published = {"cell_states": len(res.cell_states),
+                 "transitions": sum(not c.event for c in res.cell_states),
+                 "events": sum(c.event for c in res.cell_states)}
     return {
         "cycles": len(cycles),
+        "published": published,
         "cycle_time_s": {"mean": r(np.mean(cyc)) if cyc else None,
                          "p95": r(np.percentile(cyc, 95)) if cyc else None,
                          "per_cycle": [r(c) for c in cyc]},

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from bridge.transport import add_transport_args
+
 
 def _assembly(args: argparse.Namespace) -> int:
     from tqdm import tqdm
@@ -21,6 +23,11 @@ def _assembly(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     clf = default_assembly_model()
+    node = None
+    if args.publish:
+        from bridge.transport import Node, transport_from_args
+
+        node = Node("assembly", transport_from_args(args))
     policies = ["anticipative", "reactive"] if args.policy == "both" else [args.policy]
     results, metrics = {}, {}
     for pol in policies:
@@ -32,19 +39,32 @@ def _assembly(args: argparse.Namespace) -> int:
                 bar.n = t
                 bar.refresh() if int(t * 15) % 30 == 0 else None
 
-            res = run(cfg, clf, progress)
+            res = run(cfg, clf, progress, (lambda m: node.publish(node.keys.cell_state, m))
+                      if node is not None else None)
         results[pol] = res
+        _write_cell_states(out / f"cell_states_{pol}.jsonl", res.cell_states)
         metrics[pol] = run_metrics(res)
+    if node is not None:
+        node.close()
     cmp = compare(metrics)
     gantt(out / "gantt.png", results)
     command = " ".join(["gesturearm assembly", f"--cycles {args.cycles}", f"--policy {args.policy}"]
                        + (["--no-deviations"] if args.no_deviations else []))
     write_report(out, metrics, cmp, command)
     print((out / "report.md").read_text())
-    print(f"wrote {out}/metrics.json, {out}/report.md and {out}/gantt.png")
+    print(f"wrote {out}/metrics.json, report.md, gantt.png, cell_states_*.jsonl")
     bad = any(m["timed_out"] or m["min_hand_robot_distance_m"] <= 0
               or sum(m["limit_violations"].values()) for m in metrics.values())
     return 1 if bad else 0
+
+
+def _write_cell_states(path: Path, states: list) -> None:
+    """One JSON line per CellState (the wire form), for people and tools to read back."""
+    from bridge.messages import encode
+
+    with open(path, "wb") as f:
+        for m in states:
+            f.write(encode(m) + b"\n")
 
 
 def add_assembly_command(sub) -> None:
@@ -56,7 +76,9 @@ def add_assembly_command(sub) -> None:
         "fetching components from the feeder into the handover slots in PyBullet. Every "
         "unusual event (pause, leaving, skipped / repeated / out-of-order step, sloppy "
         "gesture, hand in the robot's path, dropped part) is planned across the cycles. "
-        "Writes metrics.json, report.md and gantt.png. Exit code 1 on a contact, a limit "
+        "Writes metrics.json, report.md, gantt.png and cell_states_<policy>.jsonl (every "
+        "state change and event of the cell, as the CellStates it publishes with --publish "
+        "on gesturearm/<cell>/robot/cell). Exit code 1 on a contact, a limit "
         "violation or a cycle that never ended.",
     )
     p.add_argument("--cycles", type=int, default=3, help="task cycles per policy (default: 3)")
@@ -65,4 +87,7 @@ def add_assembly_command(sub) -> None:
     p.add_argument("--out", default="out/assembly", help="output folder (default: %(default)s)")
     p.add_argument("--no-deviations", action="store_true", help="the operators keep to the script")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument("--publish", action="store_true",
+                   help="also publish every CellState over Zenoh (transport flags below)")
+    add_transport_args(p)
     p.set_defaults(func=_assembly)

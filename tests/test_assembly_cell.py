@@ -164,3 +164,34 @@ def test_scenario_config_refuses_nonsense():
         AssemblyConfig(cycles=0)
     with pytest.raises(ValueError, match="policy"):
         AssemblyConfig(policy="eager")
+
+
+def test_every_transition_and_event_is_published_over_zenoh():
+    """A subscriber on another Zenoh session gets each CellState the cell emits, validated."""
+    import time
+
+    from bridge.inbox import Inbox
+    from bridge.messages import CellState
+    from bridge.transport import Node, TransportConfig, free_tcp_port
+
+    port = free_tcp_port()
+    got = []
+    with Node("assembly", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell="asm")) as pub, \
+            Node("viewer", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="asm")) as sub:
+        sub.subscribe(sub.keys.cell_state, Inbox(CellState), lambda _k, m: got.append(m))
+        pub.wait_for_subscriber(pub.keys.cell_state, 10.0)
+        cell = AssemblyCell(CellConfig(policy="reactive"))
+        cell.publish = lambda m: pub.publish(pub.keys.cell_state, m)
+        _step(cell, 0.0, 0)
+        job = cell.decide(0.0, robot_busy=False)  # idle -> fetching
+        _deliver(cell, job, 7.0)  # fetching -> idle
+        _step(cell, 8.0, 3, "G4", event="out_of_order")  # an unusual event
+        for _ in range(200):  # bounded: at most 2 s
+            if len(got) >= len(cell.log.transitions) + len(cell.log.events):
+                break
+            time.sleep(0.01)
+    assert [(m.previous, m.state, m.why) for m in got if not m.event] == \
+        [(a, b, why) for _t, a, b, why in cell.log.transitions]
+    assert [m.why for m in got if m.event] == [name for _t, name, _r in cell.log.events]
+    assert any(m.event for m in got) and got[0].job == "c1->right" and got[0].state == "fetching"
+    assert [m.seq for m in got] == list(range(1, len(got) + 1))

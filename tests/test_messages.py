@@ -12,6 +12,7 @@ from bridge.inbox import Inbox
 from bridge.messages import (
     MAX_PAYLOAD_BYTES,
     AssemblyStep,
+    CellState,
     GestureState,
     HandState,
     InvalidMessage,
@@ -33,6 +34,8 @@ EXAMPLES = [
     RobotState(15, 6, tuple(np.linspace(-1, 1, 7)), (0.0,) * 7, (0.6, 0.0, 0.3),
                (0.0, 1.0, 0.0, 0.0), 0.03, "servo", "ok", 14),
     RobotCommand(16, 7, "hold", "test"),
+    CellState(17, 8, "fetching", "idle", "anticipate", "anticipative", 3, 0, job="c3->right"),
+    CellState(18, 9, "idle", "idle", "out_of_order", "reactive", 5, 1, True, "plan keeps the task"),
 ]
 
 
@@ -71,6 +74,8 @@ BAD = [
     ("oversized", b"{" + b" " * MAX_PAYLOAD_BYTES + b"}"),
     ("not_json", b"\xff\xfe not json"),
     ("not_an_object", b"[1, 2, 3]"),
+    ("out_of_range", _payload(EXAMPLES[-1], step_index=8)),
+    ("out_of_range", _payload(EXAMPLES[-1], state="dancing")),
 ]
 
 
@@ -149,6 +154,7 @@ def test_every_encoded_message_fits_its_published_json_schema():
         RobotState(7, 8, (0.0,) * 7, (0.0,) * 7, (0.6, 0.0, 0.3), (1.0, 0.0, 0.0, 0.0), 0.03,
                    "servo", "ok", 5),
         RobotCommand(9, 10, "hold"),
+        CellState(11, 12, "paused", "idle", "operator_away", "anticipative", 2, 0, True, "no fetch"),
     ]
     assert {type(m) for m in examples} == set(MESSAGE_TYPES.values())
     for msg in examples:
