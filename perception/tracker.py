@@ -275,6 +275,10 @@ class HandTracker:
                 cand_hand.d_head = float(d_head[e])
             self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
                                float(d_head[e]), getattr(self, "_why", "")))
+            if cand_hand is None and getattr(self, "_why", "") == "cut by the image border":
+                # an arm leaving the image: its hand is out of view, and the points along
+                # it (the elbow of a raised arm) are not hands either
+                limb_points.append(graph.points[path_to(pred, e)])
             if cand_hand is not None:
                 path = path_to(pred, e)
                 limb_points.append(graph.points[path])

@@ -51,6 +51,16 @@ class TeleopRunConfig:
     noise_mm: float = 5.0
     scale: float = 0.5  # TCP motion per hand motion (the arm's dexterous range is smaller than a reach)
     seed: int = 0
+    filter_min_cutoff_hz: float = 1.0  # One Euro filter on the hand centre (0: off)
+    filter_beta: float = 4.0
+    hello_action: str = "home"  # or "acknowledge"
+
+    def __post_init__(self) -> None:
+        if self.hello_action not in ("home", "acknowledge"):
+            raise GesturearmError(f"hello_action must be 'home' or 'acknowledge', got "
+                                  f"{self.hello_action!r}")
+        if self.filter_min_cutoff_hz < 0 or self.filter_beta < 0:
+            raise GesturearmError("filter_min_cutoff_hz and filter_beta must be >= 0")
 
     @classmethod
     def from_toml(cls, path: Path) -> TeleopRunConfig:
@@ -82,7 +92,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     per = Perception(posture)
     gestures = ArmGestures(five_state)
     world = SimWorld()
-    node = ControllerNode(ControllerNodeConfig(teleop=TeleopConfig(scale=cfg.scale)),
+    node = ControllerNode(ControllerNodeConfig(teleop=_teleop_config(cfg)),
                           world=world, connect=False)
     key = {s: node.keys.hand(s) for s in ("left", "right")}
     gkey = {s: node.keys.gesture(s) for s in ("left", "right")}
@@ -129,7 +139,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                              / np.linalg.norm(truth.centre - truth.shoulder), 0.0)
             frames_log.append({
                 "t": t, "phase": m.phase, "posture_true": m.posture,
-                "hand_true": rf.hands["right"].centre.tolist(), "in_view": m.hand_in_view,
+                "hand_true": rf.hands["right"].centre.tolist(), "in_view": bool(rf.in_view("right")),
                 "detected": bool(right.detected), "hand_est": right.p_world.tolist(),
                 "posture_est": right.posture, "engaged": node.policy.engaged,
                 "gesture_est": g["right"].state, "gesture_raw": g["right"].raw_state,
@@ -151,6 +161,11 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     _plots(out_dir, node, frames_log, tcp_log, metrics, cfg, ref, ref_t)
     (out_dir / "report.md").write_text(report_md(metrics, cfg))
     return metrics
+
+
+def _teleop_config(cfg: TeleopRunConfig) -> TeleopConfig:
+    return TeleopConfig(scale=cfg.scale, filter_min_cutoff_hz=cfg.filter_min_cutoff_hz,
+                        filter_beta=cfg.filter_beta, hello_action=cfg.hello_action)
 
 
 def _video_frame(writer, path: Path, frame, res, world, fps):
@@ -249,10 +264,11 @@ def _tracking(frames_log, tcp_t, tcp, engaged, T, scale) -> dict:
     actual = np.stack([np.interp(tt, tcp_t, tcp[:, k]) for k in range(3)], 1)
     err = np.linalg.norm(actual - ref[ok], axis=1) if np.any(ok) else np.zeros(0)
     by_speed = {}
-    for lo, hi in ((0.0, 0.2), (0.2, 0.5), (0.5, 10.0)):
+    for lo, hi in ((0.0, 0.2), (0.2, 0.5), (0.5, 10.0), (0.0, 0.5)):
         sel = (speeds[ok] >= lo) & (speeds[ok] < hi)
         if np.any(sel):
-            by_speed[f"{lo}-{hi if hi < 10 else 'inf'} m/s"] = {
+            name = "up to 0.5 m/s" if (lo, hi) == (0.0, 0.5) else f"{lo}-{hi if hi < 10 else 'inf'} m/s"
+            by_speed[name] = {
                 "rms_mm": round(float(np.sqrt(np.mean(err[sel] ** 2)) * 1e3), 2), "frames": int(sel.sum())}
     return {"rms_mm": round(best[0] * 1e3, 2) if np.isfinite(best[0]) else None,
             "lag_ms": best[1], "by_speed": by_speed, "_ref": ref, "_t": ft}
@@ -294,7 +310,8 @@ def _gesture_actions(frames_log, T, engaged, status, DQ, node=None, tcp_log=None
             row.update(_gesture_result(event, t0, t1, stroke, node, tcp_log))
         elif event in ("palm", "fist"):
             recog = float(np.mean([f["posture_est"] == event for f, s in zip(frames_log, fsel)
-                                   if s and f["detected"] and f["in_view"]] or [0.0]))
+                                   if s and f["detected"] and f["in_view"]
+                                   and f["posture_true"] == event] or [0.0]))
         elif event == "hand_lost":
             lost = [not f["detected"] for f, s in zip(frames_log, fsel) if s and not f["in_view"]]
             recog = float(np.mean(lost)) if lost else 0.0

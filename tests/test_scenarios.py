@@ -53,3 +53,23 @@ def test_console_script_module_runs_help():
     out = subprocess.run([sys.executable, "-m", "scenarios.cli", "--help"], capture_output=True,
                          text=True, check=True)
     assert "robot-demo" in out.stdout
+
+
+def test_teleop_config_file_is_read_and_mistakes_are_named(tmp_path):
+    from bridge.errors import GesturearmError
+    from scenarios.teleop import TeleopRunConfig
+
+    good = tmp_path / "t.toml"
+    good.write_text('duration_s = 5.0\nscale = 0.4\nhello_action = "acknowledge"\n')
+    cfg = TeleopRunConfig.from_toml(good)
+    assert (cfg.duration_s, cfg.scale, cfg.hello_action) == (5.0, 0.4, "acknowledge")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("scael = 0.4\n")
+    with pytest.raises(GesturearmError, match="scael"):
+        TeleopRunConfig.from_toml(bad)
+    bad.write_text('hello_action = "dance"\n')
+    with pytest.raises(GesturearmError, match="hello_action"):
+        TeleopRunConfig.from_toml(bad)
+    bad.write_text("scale = [\n")
+    with pytest.raises(GesturearmError, match="bad.toml"):
+        TeleopRunConfig.from_toml(bad)
