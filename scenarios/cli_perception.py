@@ -33,12 +33,7 @@ def _perception(args: argparse.Namespace) -> int:
 
         posture = default_posture_model()
     per = Perception(posture)
-    gestures = None
-    if not args.no_gestures:
-        from perception.arm_gestures import ArmGestures
-        from perception.model_cache import default_five_state_model
-
-        gestures = ArmGestures(default_five_state_model())
+    gestures = None  # made on the first frame with a world pose (the arm angles need it)
     node = None
     if args.publish:
         from bridge.transport import Node
@@ -65,9 +60,16 @@ def _perception(args: argparse.Namespace) -> int:
             if node is not None:
                 for msg in per.to_hand_states(res, "world" if frame.frame_id != "camera" else "camera"):
                     node.publish(node.keys.hand(msg.side), msg)
-            if gestures is not None and frame.frame_id != "camera":  # angles need the world frame
+            if gestures is None and not args.no_gestures and frame.frame_id != "camera":
+                from perception.arm_gestures import ArmGestures
+                from perception.model_cache import default_five_state_model
+
+                gestures = ArmGestures(default_five_state_model())
+            if gestures is not None and frame.frame_id != "camera":
+                t_g = time.perf_counter()
                 g = gestures.update(frame, res.head_world, {s: h.p_world if h.detected else None
                                                             for s, h in res.hands.items()})
+                totals[-1] += (time.perf_counter() - t_g) * 1e3  # part of perception's cost
                 if node is not None:
                     for msg in gestures.messages(g, frame.stamp_ns):
                         node.publish(node.keys.gesture(msg.side), msg)

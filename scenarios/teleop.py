@@ -146,7 +146,10 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                 "spot_true": spot.tolist() if spot is not None and m.phase == "pointing" else None,
                 "perception_ms": res.stage_ms["total"]})
             if video:
-                writer = _video_frame(writer, out_dir / "teleop.mp4", rf.frame, res, world, cfg.fps)
+                writer = _video_frame(writer, out_dir / "teleop.mp4", rf.frame, res, world, cfg.fps,
+                                      f"right arm: {g['right'].state}"
+                                      + (" (ray)" if g["right"].ray is not None else "")
+                                      + f" | {node.policy.reason}")
         for _ in range(500):  # half a second more to come to rest
             node.advance(t_ns)
             tcp_log.append((t_ns, world.link_pose("tcp")[0]))
@@ -168,12 +171,15 @@ def _teleop_config(cfg: TeleopRunConfig) -> TeleopConfig:
                         filter_beta=cfg.filter_beta, hello_action=cfg.hello_action)
 
 
-def _video_frame(writer, path: Path, frame, res, world, fps):
+def _video_frame(writer, path: Path, frame, res, world, fps, caption: str = ""):
     import cv2
 
     from perception.draw import draw_result
 
     left = draw_result(frame, res, 2)
+    if caption:
+        cv2.putText(left, caption, (6, left.shape[0] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    (255, 255, 255), 1, cv2.LINE_AA)
     h = left.shape[0]
     rgb = world.render(width=int(h * 4 / 3), height=h) if hasattr(world, "render") else None
     right = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR) if rgb is not None else np.zeros_like(left)

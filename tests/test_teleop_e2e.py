@@ -65,3 +65,20 @@ def test_a_short_realtime_run_with_separate_processes_reports_latency(tmp_path):
     assert m["latency_ms"]["n"] > 30 and m["latency_ms"]["p50"] > 0
     assert m["hand_states"] > 100 and not m["dropped"]
     assert any(e["engaged"] for e in m["status_log"])
+
+
+def test_video_shows_the_depth_image_beside_the_arm(tmp_path, posture_model, five_state_model):
+    import cv2
+
+    run_lockstep(TeleopRunConfig(duration_s=1.0), tmp_path, video=True, posture=posture_model,
+                 five_state=five_state_model)
+    cap = cv2.VideoCapture(str(tmp_path / "teleop.mp4"))
+    n, shape = 0, None
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        n, shape = n + 1, img.shape
+    cap.release()
+    # the 224x171 depth image drawn at x2, and the rendered arm beside it
+    assert n == 30 and shape[0] == 2 * 171 and shape[1] > 2 * 224 + 300
