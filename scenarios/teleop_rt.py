@@ -96,6 +96,11 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, scale: fl
         "latency_ms": {"p50": round(float(np.median(lat)), 2), "p99": round(float(np.percentile(lat, 99)), 2),
                        "max": round(float(lat.max()), 2), "n": int(lat.size)} if lat.size else None,
         "hand_states": node.hand_inbox.accepted, "dropped": dict(node.hand_inbox.dropped),
+        "gesture_states": node.gesture_inbox.accepted,
+        "gesture_dropped": dict(node.gesture_inbox.dropped),
+        "gesture_moves": [{"t_s": round(t / 1e9 - t_start, 3), "action": a, "reason": why,
+                           "goal": None if p is None else [round(float(v), 3) for v in p]}
+                          for t, a, why, p, _clamped, _ok in node.moves],
         "superseded": node.superseded, "stop_time_ms": _stop_times(T, DQ, engaged),
         "perception_restart": restart,
         "status_log": [{"t_s": round(t / 1e9 - t_start, 3), "status": s, "engaged": e}
@@ -130,5 +135,6 @@ def main_realtime(args) -> int:
     duration = float(args.duration) if args.duration else script.DURATION_S
     m = run_realtime(Path(args.out), duration)
     print(json.dumps({k: m[k] for k in ("latency_ms", "stop_time_ms", "perception_restart",
-                                        "hand_states", "dropped")}, indent=1))
+                                        "hand_states", "dropped", "gesture_states",
+                                        "gesture_moves")}, indent=1))
     return 0
