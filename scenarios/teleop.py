@@ -384,6 +384,13 @@ def _plots(out_dir: Path, node, frames_log, tcp_log, metrics, cfg, ref, ref_t) -
         lo, hi = a.get_ylim()
         a.fill_between(T, lo, hi, where=engaged, color="g", alpha=0.08, step="post")
         a.set_ylim(lo, hi)
+    point = metrics["gesture_actions"].get("26s pointing", {})
+    if point.get("spot_true"):  # where the TCP should hover after the pointing
+        t0, t1 = script.GESTURE_PHASES["pointing"][0], script.GESTURE_PHASES["hello"][0]
+        goal = list(point["spot_true"][:2]) + [point["spot_true"][2] + 0.15]
+        for k in range(3):
+            ax[k].hlines(goal[k], t0, t1, colors="r", linestyles="--", lw=1,
+                         label="true pointed spot (+15 cm)" if k == 0 else None)
     ax[0].legend(loc="upper right", fontsize=8)
     ax[0].set_title(f"teleop (lockstep): RMS {metrics['tracking_rms_mm']} mm after "
                     f"{metrics['lag_ms']} ms lag; green = engaged")
