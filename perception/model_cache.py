@@ -45,7 +45,6 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
     """Load the cached default assembly classifier (k-means + HMMs on top-view depth routes),
     or render, track and train it (~45 s on 2 cores) and cache it.
     """
-    import joblib
     from tqdm import tqdm
 
     from perception.assembly_depth import TopView, depth_performances
@@ -53,13 +52,9 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
 
     view = TopView()
     path = cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}.joblib"
-    if path.is_file():
-        try:
-            clf = joblib.load(path)
-            if getattr(clf, "feature_version", None) == FEATURE_VERSION:
-                return clf
-        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
-            pass
+    clf = _cached(path, "feature_version", FEATURE_VERSION)
+    if clf is not None:
+        return clf
     print(f"training the default assembly model on rendered top-view operators -> {path}",
           file=sys.stderr)
     perf = []
@@ -68,13 +63,7 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
     clf = AssemblyClassifier().fit(perf)
     clf.meta = {"source": f"synthetic top view {view.resolution} at {view.fps:g} Hz, "
                           f"{operators} operators x {repeats} performances per gesture"}
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        joblib.dump(clf, path)
-    except OSError as exc:
-        print(f"could not cache the assembly model ({exc}); it will be retrained next time",
-              file=sys.stderr)
-    return clf
+    return _store(path, clf, "assembly")
 
 
 FIVE_STATE_VERSION = 2  # bump when the training data or the classifier's inputs change
@@ -89,19 +78,14 @@ def default_five_state_model(operators: int = 10):
     tracked, and estimated by the particle filter (~1 min on 2 cores). Without the RBF
     feedback: on depth angles it scores better than with it (`gesturearm eval gestures`).
     """
-    import joblib
 
     from perception.five_state import FiveStateClassifier, FiveStateConfig
     from perception.gesture_depth import depth_gesture_set, filled
 
     path = cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}.joblib"
-    if path.is_file():
-        try:
-            clf = joblib.load(path)
-            if getattr(clf, "version", None) == FIVE_STATE_VERSION:
-                return clf
-        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
-            pass
+    clf = _cached(path, "version", FIVE_STATE_VERSION)
+    if clf is not None:
+        return clf
     print(f"training the default five-state gesture model on rendered operators -> {path}",
           file=sys.stderr)
     seqs = depth_gesture_set(range(operators), n_gestures=4, steering_frames=240)
@@ -110,10 +94,32 @@ def default_five_state_model(operators: int = 10):
     clf.version = FIVE_STATE_VERSION
     clf.meta = {"source": f"front view 224x171, 5 mm noise, {operators} operators, particle-filter "
                           "angles, 4 gestures + steering each"}
+    return _store(path, clf, "five-state")
+
+
+def _cached(path: Path, version_attr: str, version: int):
+    """The model pickled at `path` if it loads and carries this version, else None."""
+    import joblib
+
+    if not path.is_file():
+        return None
+    try:
+        obj = joblib.load(path)
+    except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
+        return None
+    return obj if getattr(obj, version_attr, None) == version else None
+
+
+def _store(path: Path, obj, what: str):
+    """Pickle `obj` to `path` (written aside, then renamed: a reader never sees half a file)."""
+    import joblib
+
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        joblib.dump(clf, path)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        joblib.dump(obj, tmp)
+        os.replace(tmp, path)
     except OSError as exc:
-        print(f"could not cache the five-state model ({exc}); it will be retrained next time",
+        print(f"could not cache the {what} model ({exc}); it will be retrained next time",
               file=sys.stderr)
-    return clf
+    return obj

@@ -43,6 +43,18 @@ POINT = np.array([1.05, 0.0, 0.0, 0.05])  # straight, down toward the table
 HELLO = np.array([0.55, 1.0, 0.0, 1.55])  # upper arm out, forearm up
 WAVE_HZ, WAVE_RAD = 2.0, 0.5
 GESTURE_PHASES = {"pointing": (26.8, 29.0), "hello": (31.7, 33.7)}  # the strokes [s]
+_HOLD = np.array([0.85, 0.25, 0.0, 1.3])  # where the fist of 22-24 s holds
+_GESTURES = [  # (until [s], from, to (None: stay, "wave": swing q3), right hand, phase)
+    (24.8, _HOLD, REST, "fist", "lower"),  # as a fist: an open palm at chest height would engage
+    (26.0, REST, None, "palm", "idle"),
+    (26.8, REST, POINT, "fist", "preparation"),  # the hand closed, as a pointing hand
+    (29.0, POINT, None, "fist", "pointing"),
+    (29.8, POINT, REST, "palm", "retraction"),
+    (31.0, REST, None, "palm", "idle"),
+    (31.7, REST, HELLO, "palm", "preparation"),
+    (33.7, HELLO, "wave", "palm", "hello"),
+    (34.4, HELLO, REST, "palm", "retraction"),
+]
 
 
 def _min_jerk(a: float) -> float:
@@ -89,26 +101,21 @@ def _arm(u: float) -> tuple[np.ndarray, str, str, bool]:
             "follow", True
     if u < 24.0:
         return base + np.array([0.05, 0, 0, 0]), "fist", "hold", True
-    hold = base + np.array([0.05, 0, 0, 0])
-    if u < 24.8:  # lowered as a fist: an open palm at chest height would engage
-        return _between(hold, REST, u, 24.0, 24.8), "fist", "lower", True
-    if u < 26.0:
-        return REST.copy(), "palm", "idle", True
-    if u < 26.8:
-        return _between(REST, POINT, u, 26.0, 26.8), "fist", "preparation", True
-    if u < 29.0:
-        return POINT.copy(), "fist", "pointing", True
-    if u < 29.8:
-        return _between(POINT, REST, u, 29.0, 29.8), "palm", "retraction", True
-    if u < 31.0:
-        return REST.copy(), "palm", "idle", True
-    if u < 31.7:
-        return _between(REST, HELLO, u, 31.0, 31.7), "palm", "preparation", True
-    if u < 33.7:
-        w = WAVE_RAD * np.sin(2 * np.pi * WAVE_HZ * (u - 31.7))
-        return HELLO + np.array([0.0, 0.0, w, 0.0]), "palm", "hello", True
-    if u < 34.4:
-        return _between(HELLO, REST, u, 33.7, 34.4), "palm", "retraction", True
+    return _gesture_part(u)
+
+
+def _gesture_part(u: float) -> tuple[np.ndarray, str, str, bool]:
+    """From 24 s: lower the arm, point, wave (each phase from the end of the previous one)."""
+    t0 = 24.0
+    for t1, q_from, q_to, posture, phase in _GESTURES:
+        if u < t1:
+            if q_to is None:
+                return q_from.copy(), posture, phase, True
+            if isinstance(q_to, str):  # "wave"
+                w = WAVE_RAD * np.sin(2 * np.pi * WAVE_HZ * (u - t0))
+                return q_from + np.array([0.0, 0.0, w, 0.0]), posture, phase, True
+            return _between(q_from, q_to, u, t0, t1), posture, phase, True
+        t0 = t1
     return REST.copy(), "palm", "idle", True
 
 
