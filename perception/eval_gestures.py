@@ -1,13 +1,15 @@
 """`gesturearm eval gestures`: the five-state classifier across operators, real Kinect data
 across persons.
 
-Five-state: operators 0-19 train the MLP, 20-29 the RBF network, 100-119 test
-(never seen). Rates per class in the layout of the seed's Table II: tp = the
-class's frames labelled as it (recall), fp = other frames labelled as it
-(over all other frames), fn = 1 - tp; with and without the RBF feedback, and
-with the debouncing filter (null labels counted as misses). The frames are
-the joint-angle level here (the arm angles come from the synthetic truth plus
-3 deg noise, not yet through the depth pipeline).
+Five-state (`five_state`): through depth. Operators are rendered in front of
+the ToF camera, tracked, and their arm angles estimated by the particle
+filter; 16 train the MLP, 8 the RBF network, 8 others test. Rates per class
+in the layout of the seed's Table II: tp = the class's frames labelled as it
+(recall), fp = other frames labelled as it (over all other frames), fn = 1 -
+tp; with and without the RBF feedback, raw and debounced (majority of 5 in 7;
+a null keeps the previous label). `five_state_skeleton`: the same classifier
+on the joint-angle level (synthetic truth plus 3 deg noise; operators 0-19
+MLP, 20-29 RBF, 100-119 test), where it shows what the angles' errors cost.
 Real: segment classification (skeleton features, RBF SVM) with folds of
 persons held out: MSRC-12 (4 gestures, 12 persons), UTKinect (10 actions, and
 the arm-only ones: waveHands, push, pull, clapHands, throw).
@@ -34,6 +36,62 @@ def _rates(y: np.ndarray, p: np.ndarray) -> dict:
         fp = float(np.mean(p[y != i] == i)) if np.any(y != i) else None
         out[s] = {"tp": round(tp, 4), "fp": round(fp, 4), "fn": round(1 - tp, 4)}
     return out
+
+
+def _online(clf, seqs, debounce=None) -> np.ndarray:
+    """Frame labels of each sequence run online (a debounced null keeps the previous label)."""
+    out = []
+    for q, _ in seqs:
+        clf.reset()
+        filt = ClassLabelFilter(*debounce) if debounce else None
+        state = 0
+        for a in q:
+            lab = clf.update(a)[0]
+            if filt is not None:
+                got = filt(lab)
+                state = STATES.index(got) if got is not None else state
+            else:
+                state = STATES.index(lab)
+            out.append(state)
+    return np.array(out)
+
+
+def five_state_depth(quick: bool = False) -> dict:
+    """The five-state classifier on arm angles measured through depth (held-out operators).
+
+    Operators are rendered in front of the 224x171 ToF camera with 5 mm noise, tracked, and
+    their right arm's angles estimated by the particle filter; the classifier is trained on
+    those of training operators and scored on operators never seen. Also: the angle errors of
+    the particle filter and of the analytic arm against the renderer's truth, and their cost.
+    """
+    from perception.gesture_depth import angle_errors_deg, depth_gesture_set, filled
+
+    n_a, n_b, n_t = (4, 2, 2) if quick else (16, 8, 8)
+    ops = list(range(n_a + n_b)) + list(range(500, 500 + n_t))
+    seqs = depth_gesture_set(ops, n_gestures=3 if quick else 6)
+    train_a = [(filled(s.q_pf), s.labels) for s in seqs[:n_a]]
+    train_b = [(filled(s.q_pf), s.labels) for s in seqs[n_a:n_a + n_b]]
+    test_s = seqs[n_a + n_b:]
+    test = [(filled(s.q_pf), s.labels) for s in test_s]
+    y = np.concatenate([lab for _, lab in test])
+    res = {}
+    for name, fb in (("with_rbf", True), ("without_rbf", False)):
+        clf = FiveStateClassifier(FiveStateConfig(feedback=fb)).fit(train_a, train_b if fb else None)
+        res[name] = _rates(y, _online(clf, test))
+        res[name + "_debounced"] = _rates(y, _online(clf, test, (7, 5)))
+    pf_ms = np.concatenate([s.pf_ms for s in test_s])
+    res["arm_angles_deg"] = {"particle_filter": angle_errors_deg(test_s, "q_pf"),
+                             "analytic": angle_errors_deg(test_s, "q_analytic")}
+    res["particle_filter_ms"] = {"p50": round(float(np.median(pf_ms)), 3),
+                                 "p99": round(float(np.percentile(pf_ms, 99)), 3)}
+    an_ms = np.concatenate([s.analytic_ms for s in test_s])
+    an_ms = an_ms[np.isfinite(an_ms)]
+    res["analytic_ms"] = {"p50": round(float(np.median(an_ms)), 3),
+                          "p99": round(float(np.percentile(an_ms, 99)), 3)} if an_ms.size else None
+    res["hand_detected"] = round(float(np.mean(np.concatenate([s.detected for s in test_s]))), 4)
+    res["operators"] = {"mlp": n_a, "rbf": n_b, "test": n_t}
+    res["level"] = "front view 224x171, 5 mm ToF noise, tracked, particle-filter angles"
+    return res
 
 
 def five_state(quick: bool = False) -> dict:
@@ -112,13 +170,18 @@ def assembly(quick: bool = False) -> dict:
 
 def evaluate(data_root: Path, quick: bool = False) -> dict:
     fs = five_state(quick)
+    fd = five_state_depth(quick)
     r = real(data_root)
     asm = assembly(quick)
     from perception.eval_assembly import assembly_depth
 
     asm_depth = assembly_depth(quick)
-    return {"five_state": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
-            "ms_per_frame": fs["ms_per_frame"], "five_state_operators": fs["operators"],
+    keys = ("with_rbf", "without_rbf", "with_rbf_debounced", "without_rbf_debounced")
+    return {"five_state": {k: fd[k] for k in keys},
+            "five_state_depth": fd,
+            "five_state_skeleton": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
+            "ms_per_frame": fs["ms_per_frame"], "five_state_operators": fd["operators"],
+            "five_state_skeleton_operators": fs["operators"],
             "real": {k: (v["accuracy"] if isinstance(v, dict) else v) for k, v in r.items()},
             "real_detail": r,
             "assembly": {k: asm_depth[k] for k in ("accuracy", "recall", "precision")},
@@ -126,12 +189,24 @@ def evaluate(data_root: Path, quick: bool = False) -> dict:
 
 
 def markdown(res: dict) -> str:
-    lines = ["| state | TP with RBF | FP with RBF | TP without | FP without | TP debounced | FP debounced |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
-    fs = res["five_state"]
+    fd = res["five_state_depth"]
+    lines = [f"five-state classifier, {fd['level']}, operators held out:", "",
+             "| state | TP with RBF | FP with RBF | TP without | FP without | TP without, debounced | "
+             "FP without, debounced | TP skeleton level (RBF) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    fs, sk = res["five_state"], res["five_state_skeleton"]
     for s in STATES:
-        a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["with_rbf_debounced"][s]
-        lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} |")
+        a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["without_rbf_debounced"][s]
+        lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
+                     f"| {sk['with_rbf'][s]['tp']} |")
+    pf, an = fd["arm_angles_deg"]["particle_filter"], fd["arm_angles_deg"]["analytic"]
+    lines += ["", "| arm angles vs truth [deg] p50 / p95 | q1 | q2 | q3 | q4 | frames with angles |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for name, e in (("particle filter", pf), ("analytic (lowest elbow)", an)):
+        lines.append(f"| {name} | " + " | ".join(f"{e[k]['p50']} / {e[k]['p95']}" for k in
+                                                 ("q1", "q2", "q3", "q4")) + f" | {e['coverage']} |")
+    lines.append(f"\nparticle filter: {fd['particle_filter_ms']['p50']} ms per frame (p50), "
+                 f"{fd['particle_filter_ms']['p99']} ms p99; analytic: {fd['analytic_ms']}")
     lines += ["", "| real data (persons held out) | accuracy |", "| --- | --- |"]
     for k, v in res["real"].items():
         lines.append(f"| {k} | {v} |")

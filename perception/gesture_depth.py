@@ -39,6 +39,7 @@ class DepthGestures:
     q_pf: np.ndarray  # (n, 4) particle filter; NaN where no head was seen
     q_analytic: np.ndarray  # (n, 4) NaN where the hand was not found
     pf_ms: np.ndarray  # (n,) particle filter time per frame
+    analytic_ms: np.ndarray  # (n,) analytic arm time per frame (NaN where the hand was lost)
     detected: np.ndarray  # (n,) the tracker found the right hand
 
 
@@ -66,6 +67,7 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
     q_pf = np.full((n, 4), np.nan)
     q_an = np.full((n, 4), np.nan)
     ms = np.zeros(n)
+    an_ms = np.full(n, np.nan)
     det = np.zeros(n, bool)
     rest = ArmPose(REST_LEFT.copy())
     for k in range(n):
@@ -81,8 +83,10 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
         if est is not None:
             q_pf[k] = est.q
         if res.head_world is not None and hand.detected:
+            t0 = time.perf_counter()
             q_an[k] = arm_from_depth(res.head_world, hand.p_world, FACING, FLOOR_Z, "right")[0]
-    return DepthGestures(q, labels, q_pf, q_an, ms, det)
+            an_ms[k] = (time.perf_counter() - t0) * 1e3
+    return DepthGestures(q, labels, q_pf, q_an, ms, an_ms, det)
 
 
 def angle_errors_deg(seqs: list[DepthGestures], which: str) -> dict:
