@@ -156,3 +156,38 @@ def test_a_hand_near_the_arm_slows_it_and_a_hand_on_it_stops_it():
         assert node.controller.speed_scale == pytest.approx(expected, abs=1e-6)
     assert node.controller.speed_scale == 0.0  # 0.20 - 0.07 < 0.15: standstill
     assert node.min_hand_distance_m == pytest.approx(0.13, abs=1e-6)
+
+
+def test_pointing_beyond_the_workspace_is_clamped_and_bad_gesture_payloads_are_dropped():
+    """A ray that meets the table far beyond reach moves the TCP to the nearest point of the
+    workspace box; a NaN ray and an unnormalised one never reach the policy."""
+    import json
+
+    from bridge.messages import GestureState, encode
+    from robot.safety import Workspace
+
+    node = ControllerNode(connect=False)
+    key = node.keys.gesture("right")
+    d = np.array([-2.0, 0.5, -0.3])
+    ray = ((1.8, 0.0, 0.6), tuple(d / np.linalg.norm(d)))  # meets z = 0 at x = -2.2, y = 1
+    good = encode(GestureState(T0, 1, "right", "pointing", {"pointing": 0.9}, *ray))
+    bad_nan = json.loads(good)
+    bad_nan["seq"], bad_nan["ray_origin"] = 2, [float("nan"), 0.0, 0.6]
+    bad_norm = json.loads(good)
+    bad_norm["seq"], bad_norm["ray_direction"] = 3, [1.0, 1.0, 0.0]
+    for payload in (json.dumps(bad_nan).encode(), json.dumps(bad_norm).encode()):
+        assert node.gesture_inbox.offer(key, payload) is None
+    assert sum(node.gesture_inbox.dropped.values()) == 2
+    t = T0
+    for seq in range(4, 9):
+        msg = node.gesture_inbox.offer(key, encode(GestureState(
+            t, seq, "right", "pointing", {"pointing": 0.9}, *ray)))
+        node.deliver(msg, t)
+        node.advance(t)
+        t += 33 * MS
+    assert len(node.moves) == 1
+    _, action, reason, goal, clamped, _ok = node.moves[0]
+    ws = Workspace()
+    assert action == "move" and reason == "pointing" and clamped
+    assert np.all(goal >= np.array(ws.lo) - 1e-9) and np.all(goal <= np.array(ws.hi) + 1e-9)
+    assert goal[0] == pytest.approx(ws.lo[0]) and goal[1] == pytest.approx(ws.hi[1])
