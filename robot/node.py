@@ -155,7 +155,7 @@ class ControllerNode:
             tcp_now = self.arm.fk(self._q_cmd)
             self._apply(self.policy.on_hand(item, rx_ns, tcp_now), item.stamp_ns)
         elif isinstance(item, GestureState):
-            self._apply(self.policy.on_gesture(item, self.arm.fk(self._q_cmd)), 0)
+            self._apply(self.policy.on_gesture(item, self.arm.fk(self._q_cmd), rx_ns), 0)
         elif isinstance(item, RobotCommand):
             self._apply(self.policy.on_command(item.command), 0)
             if item.command == "home":

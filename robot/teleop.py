@@ -103,6 +103,7 @@ class TeleopPolicy:
         self._last_palm: np.ndarray | None = None
         self.engage_count = 0
         self.gesture_state = "idle"  # the steering arm's newest GestureState
+        self._gesture_rx_ns: int | None = None  # when it came
         self._g_count = 0
         self._spots: list[np.ndarray] = []
         self._acted = False  # this stroke has been acted on
@@ -135,7 +136,9 @@ class TeleopPolicy:
             smooth = self._filter(centre, msg.stamp_ns) if self._filter else centre
             return Decision("target", self._target(smooth, msg.orientation))
         steady = self._last_palm is None or np.linalg.norm(centre - self._last_palm) <= cfg.engage_max_step_m
-        gesturing = self.gesture_state in ("preparation", "pointing", "hello")
+        gesturing = self.gesture_state in ("preparation", "pointing", "hello") and \
+            self._gesture_rx_ns is not None and \
+            rx_ns - self._gesture_rx_ns <= round(cfg.stale_timeout_s * 1e9)  # a fresh one
         if confident and msg.posture == "palm" and centre[2] >= cfg.engage_min_z_m and not gesturing:
             self._palms = self._palms + 1 if steady else 1
             self._last_palm = centre
@@ -152,11 +155,13 @@ class TeleopPolicy:
             self._palms, self._last_palm = 0, None
         return NONE
 
-    def on_gesture(self, msg: GestureState, tcp_now: pin.SE3) -> Decision:
-        """A validated GestureState; `tcp_now` is the commanded TCP pose."""
+    def on_gesture(self, msg: GestureState, tcp_now: pin.SE3, rx_ns: int | None = None) -> Decision:
+        """A validated GestureState received at `rx_ns` (default: its stamp); `tcp_now` is the
+        commanded TCP pose."""
         cfg = self.config
         if msg.side != cfg.side:
             return NONE
+        self._gesture_rx_ns = msg.stamp_ns if rx_ns is None else rx_ns
         spot = None
         if msg.state == "pointing" and msg.ray_origin is not None:
             spot = ray_plane(np.asarray(msg.ray_origin), np.asarray(msg.ray_direction), cfg.table_z_m)
@@ -208,6 +213,7 @@ class TeleopPolicy:
         if alive:
             return NONE
         self.last_rx_ns = None
+        self.gesture_state, self._g_count, self._gesture_rx_ns = "idle", 0, None
         return self._disengage("perception_lost")
 
     def on_command(self, command: str) -> Decision:

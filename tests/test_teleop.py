@@ -182,3 +182,14 @@ def test_a_palm_raised_to_wave_does_not_engage():
         pol.on_gesture(gesture(i, "idle"), TCP)
     engage(pol, 3, start=50)
     assert pol.engaged
+
+
+def test_a_gesture_state_that_stopped_coming_does_not_block_engaging():
+    """If GestureStates stop (perception runs without gestures, or went), the last one
+    ("preparation") must not keep the palm clutch from engaging."""
+    pol = TeleopPolicy(TeleopConfig(stale_timeout_s=0.15))
+    pol.on_gesture(gesture(1, "preparation"), TCP)  # at 33 ms
+    engage(pol, 3, start=2)  # 66-132 ms: the gesture is fresh, no engage
+    assert not pol.engaged
+    engage(pol, 3, start=10)  # 330-396 ms: it is stale now
+    assert pol.engaged
