@@ -107,8 +107,20 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, scale: fl
                        for t, s, e in node.status_log],
     }
     (out_dir / "metrics_realtime.json").write_text(json.dumps(metrics, indent=2))
+    _merge_latency(out_dir / "metrics.json", metrics["latency_ms"])
     _latency_plot(out_dir / "latency.png", lat)
     return metrics
+
+
+def _merge_latency(path: Path, latency: dict | None) -> None:
+    """metrics.json (the lockstep run's, if there is one) gets this run's latency."""
+    try:
+        m = json.loads(path.read_text()) if path.is_file() else {}
+    except (OSError, ValueError):
+        m = {}
+    m["latency_ms"] = latency
+    m["latency_from"] = "gesturearm teleop --realtime (metrics_realtime.json)"
+    path.write_text(json.dumps(m, indent=2))
 
 
 def _latency_plot(path: Path, lat: np.ndarray) -> None:
@@ -132,8 +144,11 @@ def _latency_plot(path: Path, lat: np.ndarray) -> None:
 
 
 def main_realtime(args) -> int:
-    duration = float(args.duration) if args.duration else script.DURATION_S
-    m = run_realtime(Path(args.out), duration)
+    from scenarios.teleop import TeleopRunConfig
+
+    cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
+    duration = float(args.duration) if args.duration else cfg.duration_s
+    m = run_realtime(Path(args.out), duration, scale=cfg.scale)
     print(json.dumps({k: m[k] for k in ("latency_ms", "stop_time_ms", "perception_restart",
                                         "hand_states", "dropped", "gesture_states",
                                         "gesture_moves")}, indent=1))

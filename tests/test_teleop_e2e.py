@@ -65,6 +65,7 @@ def test_a_short_realtime_run_with_separate_processes_reports_latency(tmp_path):
     assert m["latency_ms"]["n"] > 30 and m["latency_ms"]["p50"] > 0
     assert m["hand_states"] > 100 and not m["dropped"]
     assert any(e["engaged"] for e in m["status_log"])
+    assert json.loads((tmp_path / "metrics.json").read_text())["latency_ms"] == m["latency_ms"]
 
 
 def test_video_shows_the_depth_image_beside_the_arm(tmp_path, posture_model, five_state_model):
