@@ -54,6 +54,31 @@ def skeleton_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
     return out
 
 
+BODY_FEATURES = 7
+
+
+def body_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
+    """(frames, 7) whole-body numbers: the hip centre's displacement since the first frame (in
+    that frame's torso axes, over the shoulder width), the trunk's lean from vertical [rad],
+    the head's height above the hips (over the shoulder width), both knee angles [rad].
+    Walking, sitting down, standing up, picking up differ here, not in the arms."""
+    f0 = joints[0]
+    R0 = torso_frame(f0[J["shoulder_left"]], f0[J["shoulder_right"]], up)
+    width = max(float(np.linalg.norm(f0[J["shoulder_left"]] - f0[J["shoulder_right"]])), 0.05)
+    hip = joints[:, J["hip_center"]]
+    rel = (hip - hip[0]) @ R0 / width
+    trunk = joints[:, J["shoulder_center"]] - hip
+    lean = np.arccos(np.clip(trunk @ up / np.maximum(np.linalg.norm(trunk, axis=1), 1e-6), -1, 1))
+    head = (joints[:, J["head"]] - hip) @ up / width
+    knees = []
+    for s in ("left", "right"):
+        a = joints[:, J[f"hip_{s}"]] - joints[:, J[f"knee_{s}"]]
+        b = joints[:, J[f"ankle_{s}"]] - joints[:, J[f"knee_{s}"]]
+        cos = np.sum(a * b, 1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-9)
+        knees.append(np.arccos(np.clip(cos, -1, 1)))
+    return np.column_stack([rel, lean, head, *knees])
+
+
 def skeleton_route(frame: np.ndarray, side: str, n: int = 6) -> np.ndarray:
     """The head -> hand route along the skeleton, sampled at n points (vectors from the head)."""
     chain = [J["head"], J["shoulder_center"], J[f"shoulder_{side}"], J[f"elbow_{side}"],
