@@ -19,16 +19,17 @@ resumes only on a fresh open palm, never on an old target. While engaged, the
 hand centre passes a One Euro filter (robot/filters.py) against depth noise.
 
 Dynamic gestures (GestureStates of the steering arm, already debounced by
-perception) act when they hold for `gesture_frames` messages in a row, and
-only while disengaged (an engaged hand steers; a fist lets go first):
-- pointing: the TCP moves, keeping its orientation, to `point_hover_m` above
+perception) act when they hold for `gesture_frames` messages in a row:
+- pointing, only while disengaged (an engaged hand steers; a fist lets go
+  first): the TCP moves, keeping its orientation, to `point_hover_m` above
   where the pointing ray meets the table plane (`table_z_m`), the median of
   those frames' spots; once per stroke (until the arm retracts or rests for
   `rearm_idle_frames`).
-- hello: go home (`hello_action = "home"`), or only acknowledge
+- hello: disengage and go home (`hello_action = "home"`), or only acknowledge
   (`"acknowledge"`: the gripper closes and opens, the arm stays); once per wave.
-While the arm's state is preparation, pointing or hello, open palms do not
-count toward engaging: a palm raised to wave is not a clutch.
+While the arm's state is preparation, pointing, hello or retraction, open
+palms do not count toward engaging: a palm raised to wave, or coming down
+after a gesture, is not a clutch.
 """
 
 from __future__ import annotations
@@ -57,6 +58,8 @@ class TeleopConfig:
     follow_orientation: bool = False
     max_hand_step_m: float = 0.12  # a jump larger than this between frames disengages
     engage_max_step_m: float = 0.04  # the engaging palms must hold this still (per frame)
+    engage_dwell_m: float = 0.0  # > 0: the engaging palms must also all lie within this of
+    # their mean (a hold: the turning points of a wave are still for a frame or two, not longer)
     filter_min_cutoff_hz: float = 1.0  # One Euro filter on the hand centre (0: off)
     filter_beta: float = 4.0
     engage_min_z_m: float = 0.25  # [m] world height (above the robot's table top) the palm
@@ -73,6 +76,9 @@ class TeleopConfig:
             raise ValueError(f"hello_action must be 'home' or 'acknowledge', got {self.hello_action!r}")
         if self.gesture_frames < 1:
             raise ValueError(f"gesture_frames must be >= 1, got {self.gesture_frames}")
+
+
+GESTURING = ("preparation", "pointing", "hello", "retraction")  # no engaging meanwhile
 
 
 class Decision(NamedTuple):
@@ -101,6 +107,7 @@ class TeleopPolicy:
         self._tcp0: pin.SE3 | None = None
         self._last_centre: np.ndarray | None = None
         self._last_palm: np.ndarray | None = None
+        self._palm_run: list[np.ndarray] = []  # the counted palms' centres
         self.engage_count = 0
         self.gesture_state = "idle"  # the steering arm's newest GestureState
         self._gesture_rx_ns: int | None = None  # when it came
@@ -114,6 +121,7 @@ class TeleopPolicy:
     def _disengage(self, reason: str) -> Decision:
         was = self.engaged
         self.engaged, self.reason, self._palms, self._last_palm = False, reason, 0, None
+        self._palm_run = []
         self._last_centre = None
         return Decision("hold", None, reason) if was else Decision("none", None, reason)
 
@@ -136,13 +144,16 @@ class TeleopPolicy:
             smooth = self._filter(centre, msg.stamp_ns) if self._filter else centre
             return Decision("target", self._target(smooth, msg.orientation))
         steady = self._last_palm is None or np.linalg.norm(centre - self._last_palm) <= cfg.engage_max_step_m
-        gesturing = self.gesture_state in ("preparation", "pointing", "hello") and \
+        gesturing = self.gesture_state in GESTURING and \
             self._gesture_rx_ns is not None and \
             rx_ns - self._gesture_rx_ns <= round(cfg.stale_timeout_s * 1e9)  # a fresh one
         if confident and msg.posture == "palm" and centre[2] >= cfg.engage_min_z_m and not gesturing:
             self._palms = self._palms + 1 if steady else 1
             self._last_palm = centre
-            if self._palms >= cfg.engage_frames:
+            self._palm_run = (self._palm_run if steady else [])[-(cfg.engage_frames - 1):] + [centre]
+            held = cfg.engage_dwell_m <= 0 or bool(np.all(np.linalg.norm(
+                np.array(self._palm_run) - np.mean(self._palm_run, axis=0), axis=1) <= cfg.engage_dwell_m))
+            if self._palms >= cfg.engage_frames and held:
                 self.engaged, self.reason = True, "engaged"
                 self.engage_count += 1
                 self._hand0, self._tcp0, self._last_centre = centre, tcp_now, centre
@@ -152,7 +163,7 @@ class TeleopPolicy:
                     self._filter(centre, msg.stamp_ns)
                 return Decision("target", self._target(centre, msg.orientation))
         else:
-            self._palms, self._last_palm = 0, None
+            self._palms, self._last_palm, self._palm_run = 0, None, []
         return NONE
 
     def on_gesture(self, msg: GestureState, tcp_now: pin.SE3, rx_ns: int | None = None) -> Decision:
@@ -176,14 +187,15 @@ class TeleopPolicy:
             self._spots.append(spot)
         if self._acted or self._g_count < cfg.gesture_frames:
             return NONE
-        if self.engaged:  # an engaged hand steers; gestures act from a disengaged arm
-            return NONE
-        if state == "hello":
+        if state == "hello":  # a wave is deliberate: it also lets go of an engaged clutch
             self._acted = True
             self.gesture_actions.append((msg.stamp_ns, "hello", None))
             if cfg.hello_action == "acknowledge":
                 return Decision("acknowledge", None, "hello")
+            self._disengage("hello")
             return Decision("home", None, "hello")
+        if self.engaged:  # an engaged hand steers: pointing acts from a disengaged arm
+            return NONE
         if state == "pointing":
             self._acted = True
             p = np.median(np.array(self._spots[-cfg.gesture_frames:]), axis=0)

@@ -54,6 +54,8 @@ class TeleopRunConfig:
     filter_min_cutoff_hz: float = 1.0  # One Euro filter on the hand centre (0: off)
     filter_beta: float = 4.0
     hello_action: str = "home"  # or "acknowledge"
+    engage_frames: int = 6  # open palms held ...
+    engage_dwell_m: float = 0.03  # ... within this of their mean to engage (0: frame to frame only)
 
     def __post_init__(self) -> None:
         if self.hello_action not in ("home", "acknowledge"):
@@ -168,7 +170,8 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
 
 def _teleop_config(cfg: TeleopRunConfig) -> TeleopConfig:
     return TeleopConfig(scale=cfg.scale, filter_min_cutoff_hz=cfg.filter_min_cutoff_hz,
-                        filter_beta=cfg.filter_beta, hello_action=cfg.hello_action)
+                        filter_beta=cfg.filter_beta, hello_action=cfg.hello_action,
+                        engage_frames=cfg.engage_frames, engage_dwell_m=cfg.engage_dwell_m)
 
 
 def _video_frame(writer, path: Path, frame, res, world, fps, caption: str = ""):

@@ -14,7 +14,7 @@
 | 22 | 24 | fist | hold |
 | 24 | 26 | lowered to rest (still a fist), then idle, the hand hanging open | stay |
 | 26 | 29.8 | points at the table (the arm straightens toward a spot; the hand closed, as a pointing hand) | move the TCP 15 cm above the spot where the ray meets the table |
-| 29.8 | 31 | retracted to rest, idle | stay |
+| 29.8 | 31 | retracted to rest (the hand still closed), idle, the hand hanging open | stay |
 | 31 | 34.4 | waves hello (open palm at head height, the forearm swinging) | go home |
 | 34.4 | 36 | idle | stay |
 """
@@ -49,7 +49,7 @@ _GESTURES = [  # (until [s], from, to (None: stay, "wave": swing q3), right hand
     (26.0, REST, None, "palm", "idle"),
     (26.8, REST, POINT, "fist", "preparation"),  # the hand closed, as a pointing hand
     (29.0, POINT, None, "fist", "pointing"),
-    (29.8, POINT, REST, "palm", "retraction"),
+    (29.8, POINT, REST, "fist", "retraction"),  # still closed: it opens hanging, at rest
     (31.0, REST, None, "palm", "idle"),
     (31.7, REST, HELLO, "palm", "preparation"),
     (33.7, HELLO, "wave", "palm", "hello"),

@@ -156,20 +156,31 @@ def test_pointing_without_a_ray_or_at_the_sky_does_nothing():
     assert all(pol.on_gesture(gesture(i, "pointing", up), TCP).action == "none" for i in range(6, 12))
 
 
-def test_hello_goes_home_or_acknowledges_and_gestures_are_ignored_while_engaged():
+def test_hello_goes_home_even_from_an_engaged_clutch_and_pointing_waits_for_a_fist():
     pol = TeleopPolicy(TeleopConfig(gesture_frames=3))
     engage(pol)
-    assert all(pol.on_gesture(gesture(i, "hello"), TCP).action == "none" for i in range(4, 10))
     assert all(pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action == "none"
-               for i in range(10, 16))
-    pol.on_hand(hand(16, posture="fist"), 16 * 33 * MS, TCP)
-    acts = [pol.on_gesture(gesture(i, "hello"), TCP).action for i in range(17, 22)]
-    assert acts.count("home") == 1
+               for i in range(4, 10))  # an engaged hand steers
+    acts = [pol.on_gesture(gesture(i, "hello"), TCP).action for i in range(10, 16)]
+    assert acts.count("home") == 1 and acts.index("home") == 2  # the 3rd hello in a row
+    assert not pol.engaged and pol.reason == "hello"
     ack = TeleopPolicy(TeleopConfig(gesture_frames=3, hello_action="acknowledge"))
     acts = [ack.on_gesture(gesture(i, "hello"), TCP).action for i in range(1, 6)]
     assert acts.count("acknowledge") == 1 and "home" not in acts
     with pytest.raises(ValueError, match="hello_action"):
         TeleopConfig(hello_action="dance")
+
+
+def test_a_dwell_needs_the_palms_held_not_only_slow_frame_to_frame():
+    cfg = TeleopConfig(engage_frames=6, engage_dwell_m=0.03, filter_min_cutoff_hz=0)
+    pol = TeleopPolicy(cfg)
+    # 3 cm per frame is "steady" frame to frame, but six of them span 15 cm: no hold
+    for i in range(1, 7):
+        pol.on_hand(hand(i, (0.03 * i, 0.0, 1.0)), i * 33 * MS, TCP)
+    assert not pol.engaged
+    for i in range(7, 13):  # then held within a few millimetres
+        pol.on_hand(hand(i, (0.2 + 0.002 * (i % 2), 0.0, 1.0)), i * 33 * MS, TCP)
+    assert pol.engaged
 
 
 def test_a_palm_raised_to_wave_does_not_engage():
