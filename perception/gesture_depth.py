@@ -108,7 +108,11 @@ def _one(args) -> DepthGestures:
 
 def depth_gesture_set(operators, n_gestures: int = 4, steering_frames: int = 0,
                       progress: bool = True) -> list[DepthGestures]:
-    """Several operators' rendered sequences, on every core (rendering is the slow part)."""
+    """Several operators' rendered sequences, on every core (rendering is the slow part).
+
+    The workers are spawned: a script calling this must guard its top level with
+    `if __name__ == "__main__":` (each worker imports the main module).
+    """
     import os
     import sys
     from multiprocessing import get_context
