@@ -19,14 +19,16 @@ resumes only on a fresh open palm, never on an old target. While engaged, the
 hand centre passes a One Euro filter (robot/filters.py) against depth noise.
 
 Dynamic gestures (GestureStates of the steering arm, already debounced by
-perception) act when they hold for `gesture_frames` messages in a row:
+perception) act when they hold for `gesture_frames` messages in a row and the
+steering hand is in view (the newest HandState):
 - pointing, only while disengaged (an engaged hand steers; a fist lets go
   first): the TCP moves, keeping its orientation, to `point_hover_m` above
   where the pointing ray meets the table plane (`table_z_m`), the median of
-  those frames' spots; once per stroke (until the arm retracts or rests for
-  `rearm_idle_frames`).
-- hello: disengage and go home (`hello_action = "home"`), or only acknowledge
-  (`"acknowledge"`: the gripper closes and opens, the arm stays); once per wave.
+  the stroke's last `point_frames` spots; once per stroke (until the arm retracts for
+  `gesture_frames` messages or rests for `rearm_idle_frames`).
+- hello, with the hand in view all along: disengage and go home
+  (`hello_action = "home"`), or only acknowledge (`"acknowledge"`: the gripper
+  closes and opens, the arm stays); once per wave.
 While the arm's state is preparation, pointing, hello or retraction, open
 palms do not count toward engaging: a palm raised to wave, or coming down
 after a gesture, is not a clutch.
@@ -66,9 +68,11 @@ class TeleopConfig:
     # must be raised to: a relaxed, hanging hand is an open hand too, at about table height
     gesture_frames: int = 4  # consecutive GestureStates of one gesture before it acts
     point_hover_m: float = 0.15  # [m] the TCP goes this far above the pointed spot
+    point_frames: int = 8  # the spot is the median of the stroke's last 8 rays (the tracked
+    # centre of a hand pointing toward the camera jumps between its parts by up to 10 cm)
     table_z_m: float = 0.0  # [m] world height of the table the operator points at
     hello_action: str = "home"  # "home" or "acknowledge"
-    rearm_idle_frames: int = 30  # a new stroke acts after a retraction or this many idle states
+    rearm_idle_frames: int = 60  # a new stroke acts after a retraction or this many idle states
     # (a held pointing arm is read as idle now and then: that does not end the stroke)
 
     def __post_init__(self):
@@ -111,9 +115,11 @@ class TeleopPolicy:
         self.engage_count = 0
         self.gesture_state = "idle"  # the steering arm's newest GestureState
         self._gesture_rx_ns: int | None = None  # when it came
+        self._hand_seen = False  # the steering hand is in view (newest HandState)
+        self._seen_run = 0  # for that many HandStates in a row
         self._g_count = 0
         self._spots: list[np.ndarray] = []
-        self._acted = False  # this stroke has been acted on
+        self._acted: set[str] = set()  # the gestures acted on in this stroke
         self.gesture_actions: list[tuple[int, str, np.ndarray | None]] = []  # (stamp, action, spot)
         c = self.config
         self._filter = OneEuro(c.filter_min_cutoff_hz, c.filter_beta) if c.filter_min_cutoff_hz > 0 else None
@@ -131,6 +137,8 @@ class TeleopPolicy:
         if msg.side != cfg.side:
             return NONE
         self.last_rx_ns, self.last_stamp_ns = rx_ns, msg.stamp_ns
+        self._hand_seen = msg.detected and msg.tracking_confidence >= cfg.min_tracking_confidence
+        self._seen_run = self._seen_run + 1 if self._hand_seen else 0
         if not msg.detected or msg.tracking_confidence < cfg.min_tracking_confidence:
             return self._disengage("hand_lost")
         centre = np.asarray(msg.centre, dtype=float)
@@ -180,15 +188,18 @@ class TeleopPolicy:
         if state == self.gesture_state:
             self._g_count += 1
         else:
-            self.gesture_state, self._g_count, self._spots = state, 1, []
-        if state == "retraction" or (state == "idle" and self._g_count >= cfg.rearm_idle_frames):
-            self._acted = False  # the stroke is over: the next one may act
+            self.gesture_state, self._g_count = state, 1
+        if (state == "retraction" and self._g_count >= cfg.gesture_frames) or \
+                (state == "idle" and self._g_count >= cfg.rearm_idle_frames):
+            self._acted, self._spots = set(), []  # the stroke is over: the next one may act
         if spot is not None:
             self._spots.append(spot)
-        if self._acted or self._g_count < cfg.gesture_frames:
-            return NONE
-        if state == "hello":  # a wave is deliberate: it also lets go of an engaged clutch
-            self._acted = True
+        if state in self._acted or self._g_count < cfg.gesture_frames or not self._hand_seen:
+            return NONE  # (a gesture is read off a hand in view, not off an arm alone)
+        if state == "hello" and self._seen_run >= self._g_count:
+            # a wave is deliberate, seen all along (not an arm coming back into view): it
+            # also lets go of an engaged clutch
+            self._acted.add("hello")
             self.gesture_actions.append((msg.stamp_ns, "hello", None))
             if cfg.hello_action == "acknowledge":
                 return Decision("acknowledge", None, "hello")
@@ -197,8 +208,10 @@ class TeleopPolicy:
         if self.engaged:  # an engaged hand steers: pointing acts from a disengaged arm
             return NONE
         if state == "pointing":
-            self._acted = True
-            p = np.median(np.array(self._spots[-cfg.gesture_frames:]), axis=0)
+            if len(self._spots) < cfg.point_frames:
+                return NONE  # a pointing is held: wait for enough of the stroke's rays
+            p = np.median(np.array(self._spots[-cfg.point_frames:]), axis=0)
+            self._acted.add("pointing")
             self.gesture_actions.append((msg.stamp_ns, "pointing", p))
             p = p + np.array([0.0, 0.0, cfg.point_hover_m])
             return Decision("move", pin.SE3(tcp_now.rotation, p), "pointing")

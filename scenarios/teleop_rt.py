@@ -25,7 +25,6 @@ import numpy as np
 from bridge.transport import TransportConfig, free_tcp_port
 from robot.node import ControllerNode, ControllerNodeConfig
 from robot.sim import SimWorld
-from robot.teleop import TeleopConfig
 from scenarios import teleop_script as script
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +40,7 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, scale: float = 0.5) -> dict:
+def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None) -> dict:
     """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits)."""
     from perception.model_cache import cache_dir, default_five_state_model, default_posture_model
     from perception.posture import MODEL_FORMAT
@@ -55,7 +54,9 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, scale: fl
     down0, down1 = script.PERCEPTION_DOWN
     first = _spawn_perception(port, 0.0, min(duration_s, down0), model)
     world = SimWorld()
-    cfg = ControllerNodeConfig(teleop=TeleopConfig(scale=scale))
+    from scenarios.teleop import TeleopRunConfig, _teleop_config
+
+    cfg = ControllerNodeConfig(teleop=_teleop_config(run_cfg or TeleopRunConfig()))
     transport = TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="teleop")
     procs = [first]
     try:
@@ -148,7 +149,7 @@ def main_realtime(args) -> int:
 
     cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
     duration = float(args.duration) if args.duration else cfg.duration_s
-    m = run_realtime(Path(args.out), duration, scale=cfg.scale)
+    m = run_realtime(Path(args.out), duration, cfg)
     print(json.dumps({k: m[k] for k in ("latency_ms", "stop_time_ms", "perception_restart",
                                         "hand_states", "dropped", "gesture_states",
                                         "gesture_moves")}, indent=1))

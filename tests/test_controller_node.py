@@ -178,8 +178,10 @@ def test_pointing_beyond_the_workspace_is_clamped_and_bad_gesture_payloads_are_d
     for payload in (json.dumps(bad_nan).encode(), json.dumps(bad_norm).encode()):
         assert node.gesture_inbox.offer(key, payload) is None
     assert sum(node.gesture_inbox.dropped.values()) == 2
+    node.deliver(HandState(T0, 1, "right", True, (1.6, 0.1, 0.45), (0, 0, 0, 1.0), "fist", 0.95,
+                           0.95), T0)  # the pointing hand is in view
     t = T0
-    for seq in range(4, 9):
+    for seq in range(4, 14):  # more than the policy's point_frames
         msg = node.gesture_inbox.offer(key, encode(GestureState(
             t, seq, "right", "pointing", {"pointing": 0.9}, *ray)))
         node.deliver(msg, t)

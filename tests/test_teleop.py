@@ -132,25 +132,54 @@ def gesture(seq, state, ray=None):
 DOWN45 = ((1.5, 0.2, 0.5), (-np.sqrt(0.5), 0.0, -np.sqrt(0.5)))  # meets z = 0 at (1.0, 0.2, 0)
 
 
+def seen(pol, seq, state, ray=None, posture="fist"):
+    """One camera frame: the steering hand in view, and its arm's GestureState."""
+    pol.on_hand(hand(seq, posture=posture), seq * 33 * MS, TCP)
+    return pol.on_gesture(gesture(seq, state, ray), TCP).action
+
+
+def in_view(pol, posture="fist"):
+    """A HandState of the steering hand in view (a closed, pointing hand does not engage)."""
+    pol.on_hand(hand(0, posture=posture, t_ms=0), 0, TCP)
+    return pol
+
+
 def test_pointing_moves_the_tcp_above_where_the_ray_meets_the_table_once_per_stroke():
-    pol = TeleopPolicy(TeleopConfig(gesture_frames=4, point_hover_m=0.15))
+    pol = in_view(TeleopPolicy(TeleopConfig(gesture_frames=4, point_frames=6,
+                                            point_hover_m=0.15)))
     out = [pol.on_gesture(gesture(i, "pointing", DOWN45), TCP) for i in range(1, 10)]
     moves = [d for d in out if d.action == "move"]
-    assert len(moves) == 1 and out[3].action == "move"  # on the 4th message, not before
+    assert len(moves) == 1 and out[5].action == "move"  # on the 6th ray, not before
     np.testing.assert_allclose(moves[0].target.translation, [1.0, 0.2, 0.15], atol=1e-12)
     np.testing.assert_allclose(moves[0].target.rotation, TCP.rotation)  # the tool keeps its attitude
     # a held pointing arm read as idle for a moment does not start a new stroke
     pol.on_gesture(gesture(10, "idle"), TCP)
     assert all(pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action == "none"
                for i in range(11, 16))
-    # after a retraction, the next stroke acts again
+    # a retraction for a moment does not end the stroke either; a retraction does
     pol.on_gesture(gesture(16, "retraction"), TCP)
+    assert all(pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action == "none"
+               for i in range(17, 22))
+    for i in range(22, 26):
+        pol.on_gesture(gesture(i, "retraction"), TCP)
     assert [pol.on_gesture(gesture(i, "pointing", DOWN45), TCP).action
-            for i in range(17, 21)][-1] == "move"
+            for i in range(26, 32)][-1] == "move"
+
+
+def test_no_gesture_acts_while_the_hand_is_out_of_view():
+    pol = in_view(TeleopPolicy(TeleopConfig(gesture_frames=2)))
+    for i in range(1, 8):  # the hand out of view: its arm's "hello" is not acted on
+        pol.on_hand(hand(i, detected=False), i * 33 * MS, TCP)
+        assert pol.on_gesture(gesture(i, "hello"), TCP).action == "none"
+    # back in view in the middle of that "hello": an arm coming back is not a wave
+    assert [seen(pol, i, "hello") for i in range(8, 12)] == ["none"] * 4
+    # a wave seen from its start is
+    assert [seen(pol, i, s) for i, s in zip(range(12, 15), ("idle", "hello", "hello"))] == \
+        ["none", "none", "home"]
 
 
 def test_pointing_without_a_ray_or_at_the_sky_does_nothing():
-    pol = TeleopPolicy(TeleopConfig(gesture_frames=2))
+    pol = in_view(TeleopPolicy(TeleopConfig(gesture_frames=2, point_frames=2)))
     up = ((1.5, 0.0, 0.5), (-np.sqrt(0.5), 0.0, np.sqrt(0.5)))
     assert all(pol.on_gesture(gesture(i, "pointing"), TCP).action == "none" for i in range(1, 6))
     assert all(pol.on_gesture(gesture(i, "pointing", up), TCP).action == "none" for i in range(6, 12))
@@ -165,7 +194,7 @@ def test_hello_goes_home_even_from_an_engaged_clutch_and_pointing_waits_for_a_fi
     assert acts.count("home") == 1 and acts.index("home") == 2  # the 3rd hello in a row
     assert not pol.engaged and pol.reason == "hello"
     ack = TeleopPolicy(TeleopConfig(gesture_frames=3, hello_action="acknowledge"))
-    acts = [ack.on_gesture(gesture(i, "hello"), TCP).action for i in range(1, 6)]
+    acts = [seen(ack, i, "hello") for i in range(1, 6)]
     assert acts.count("acknowledge") == 1 and "home" not in acts
     with pytest.raises(ValueError, match="hello_action"):
         TeleopConfig(hello_action="dance")
