@@ -51,19 +51,19 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
     from perception.assembly_hmm import FEATURE_VERSION, AssemblyClassifier
 
     view = TopView()
-    path = cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}.joblib"
-    clf = _cached(path, "feature_version", FEATURE_VERSION)
-    if clf is not None:
+
+    def train():
+        perf = []
+        for o in tqdm(range(operators), desc="render + track", unit="operator", file=sys.stderr):
+            perf += depth_performances(o, repeats, view, any_speed=True)
+        clf = AssemblyClassifier().fit(perf)
+        clf.meta = {"source": f"synthetic top view {view.resolution} at {view.fps:g} Hz, "
+                              f"{operators} operators x {repeats} performances per gesture"}
         return clf
-    print(f"training the default assembly model on rendered top-view operators -> {path}",
-          file=sys.stderr)
-    perf = []
-    for o in tqdm(range(operators), desc="render + track", unit="operator", file=sys.stderr):
-        perf += depth_performances(o, repeats, view, any_speed=True)
-    clf = AssemblyClassifier().fit(perf)
-    clf.meta = {"source": f"synthetic top view {view.resolution} at {view.fps:g} Hz, "
-                          f"{operators} operators x {repeats} performances per gesture"}
-    return _store(path, clf, "assembly")
+
+    return _cached_or_trained(
+        cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}.joblib",
+        "feature_version", FEATURE_VERSION, "assembly model on rendered top-view operators", train)
 
 
 FIVE_STATE_VERSION = 2  # bump when the training data or the classifier's inputs change
@@ -82,19 +82,27 @@ def default_five_state_model(operators: int = 10):
     from perception.five_state import FiveStateClassifier, FiveStateConfig
     from perception.gesture_depth import depth_gesture_set, filled
 
-    path = cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}.joblib"
-    clf = _cached(path, "version", FIVE_STATE_VERSION)
-    if clf is not None:
+    def train():
+        seqs = depth_gesture_set(range(operators), n_gestures=4, steering_frames=240)
+        clf = FiveStateClassifier(FiveStateConfig(feedback=False)).fit(
+            [(filled(s.q_pf), s.labels) for s in seqs])
+        clf.version = FIVE_STATE_VERSION
+        clf.meta = {"source": f"front view 224x171, 5 mm noise, {operators} operators, "
+                              "particle-filter angles, 4 gestures + steering each"}
         return clf
-    print(f"training the default five-state gesture model on rendered operators -> {path}",
-          file=sys.stderr)
-    seqs = depth_gesture_set(range(operators), n_gestures=4, steering_frames=240)
-    clf = FiveStateClassifier(FiveStateConfig(feedback=False)).fit(
-        [(filled(s.q_pf), s.labels) for s in seqs])
-    clf.version = FIVE_STATE_VERSION
-    clf.meta = {"source": f"front view 224x171, 5 mm noise, {operators} operators, particle-filter "
-                          "angles, 4 gestures + steering each"}
-    return _store(path, clf, "five-state")
+
+    return _cached_or_trained(cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}.joblib",
+                              "version", FIVE_STATE_VERSION,
+                              "five-state gesture model on rendered operators", train)
+
+
+def _cached_or_trained(path: Path, version_attr: str, version: int, what: str, train):
+    """The cached model at `path` (of this version), or `train()`'s, then cached."""
+    obj = _cached(path, version_attr, version)
+    if obj is not None:
+        return obj
+    print(f"training the default {what} -> {path}", file=sys.stderr)
+    return _store(path, train(), what.split(" on ")[0])
 
 
 def _cached(path: Path, version_attr: str, version: int):
