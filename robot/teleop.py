@@ -78,8 +78,9 @@ class TeleopConfig:
     def __post_init__(self):
         if self.hello_action not in ("home", "acknowledge"):
             raise ValueError(f"hello_action must be 'home' or 'acknowledge', got {self.hello_action!r}")
-        if self.gesture_frames < 1:
-            raise ValueError(f"gesture_frames must be >= 1, got {self.gesture_frames}")
+        if self.gesture_frames < 1 or self.point_frames < 1:
+            raise ValueError(f"gesture_frames and point_frames must be >= 1, got "
+                             f"{self.gesture_frames} and {self.point_frames}")
 
 
 GESTURING = ("preparation", "pointing", "hello", "retraction")  # no engaging meanwhile
@@ -193,7 +194,7 @@ class TeleopPolicy:
                 (state == "idle" and self._g_count >= cfg.rearm_idle_frames):
             self._acted, self._spots = set(), []  # the stroke is over: the next one may act
         if spot is not None:
-            self._spots.append(spot)
+            self._spots = (self._spots + [spot])[-cfg.point_frames:]  # only the last ones count
         if state in self._acted or self._g_count < cfg.gesture_frames or not self._hand_seen:
             return NONE  # (a gesture is read off a hand in view, not off an arm alone)
         if state == "hello" and self._seen_run >= self._g_count:
