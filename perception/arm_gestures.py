@@ -3,7 +3,8 @@
 The perception node's last stage for the front view. For each arm it runs
 the particle-filter arm tracker on the frame (hung from the tracked head,
 scored against the depth image and the tracked hand), feeds the 4 angles to
-that arm's five-state classifier (MLP with RBF feedback), debounces the label
+that arm's five-state classifier (the caller's model: the default is trained
+without the RBF feedback), debounces the label
 (majority over the last frames, with a null label that keeps the previous
 state), and publishes a GestureState. When the state is pointing, the ray
 runs from the estimated shoulder through the hand (the tracked hand centre,
@@ -18,13 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from bridge.messages import GestureState
+from perception.arm_from_depth import pointing_ray
 from perception.arm_tracker import ArmParticleFilter, ArmTrackerConfig
 from perception.five_state import ClassLabelFilter, FiveStateClassifier
 from perception.frame import DepthFrame
 from perception.gesture_motion import STATES
-
-SIDES = ("left", "right")
-
 
 @dataclass
 class ArmGesturesConfig:
@@ -68,13 +67,6 @@ class ArmGestures:
         self.state = {s: "idle" for s in c.sides}
         self.seq = 0
 
-    def reset(self) -> None:
-        for s in self.config.sides:
-            self.filters[s].reset()
-            self.classifiers[s].reset()
-            self.debounce[s] = ClassLabelFilter(self.config.debounce_window, self.config.debounce_min)
-            self.state[s] = "idle"
-
     def update(self, frame: DepthFrame, head_world: np.ndarray | None,
                hands_world: dict[str, np.ndarray | None]) -> dict[str, ArmGesture]:
         """One frame: the tracked head and each side's tracked hand centre (None: not found)."""
@@ -93,11 +85,10 @@ class ArmGestures:
                 self.state[s] = lab
             hand = np.asarray(hand_obs, float) if hand_obs is not None else est.hand
             ray = None
-            if self.state[s] == "pointing":
-                d = hand - est.shoulder
-                n = float(np.linalg.norm(d))
-                if n >= self.config.min_pointing_extension * est.reach:
-                    ray = (hand, d / n)
+            stretched = np.linalg.norm(hand - est.shoulder) >= \
+                self.config.min_pointing_extension * est.reach
+            if self.state[s] == "pointing" and stretched:
+                ray = pointing_ray(est.shoulder, hand)
             out[s] = ArmGesture(s, self.state[s], raw, scores, est.q, est.shoulder, hand, ray)
         return out
 

@@ -40,18 +40,15 @@ def _rates(y: np.ndarray, p: np.ndarray) -> dict:
 
 def _online(clf, seqs, debounce=None) -> np.ndarray:
     """Frame labels of each sequence run online (a debounced null keeps the previous label)."""
+    if debounce is None:
+        return np.concatenate([clf.predict_sequence(q) for q, _ in seqs])
     out = []
     for q, _ in seqs:
         clf.reset()
-        filt = ClassLabelFilter(*debounce) if debounce else None
-        state = 0
+        filt, state = ClassLabelFilter(*debounce), 0
         for a in q:
-            lab = clf.update(a)[0]
-            if filt is not None:
-                got = filt(lab)
-                state = STATES.index(got) if got is not None else state
-            else:
-                state = STATES.index(lab)
+            got = filt(clf.update(a)[0])
+            state = STATES.index(got) if got is not None else state
             out.append(state)
     return np.array(out)
 

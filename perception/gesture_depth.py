@@ -6,8 +6,8 @@ the front ToF camera, renders each frame with ToF noise, tracks it
 (`HandTracker`) and runs the particle-filter arm tracker on it. The result
 holds, per frame, the true angles and labels, the particle filter's angles,
 the analytic angles (`arm_from_depth`, NaN where the hand was not found) and
-the true and estimated pointing ray, so classifiers are trained and scored on
-what the pipeline measures, not on the ground truth.
+their cost, so classifiers are trained and scored on what the pipeline
+measures, not on the ground truth.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 from perception.arm_from_depth import arm_from_depth
 from perception.arm_tracker import ArmParticleFilter, ArmTrackerConfig
-from perception.gesture_motion import GestureStyle, gesture_sequence, steering_sequence
+from perception.gesture_motion import REST, GestureStyle, gesture_sequence, steering_sequence
 from perception.human import Anthropometry, ArmPose, BodyPose, Operator
 from perception.noise import TofNoise
 from perception.poses import face_pronation
@@ -27,7 +27,6 @@ from perception.scripts import OPERATOR_X
 from perception.tracker import HandTracker
 
 FACING = np.array([-1.0, 0.0, 0.0])  # the operator faces the camera (world -x)
-REST_LEFT = np.array([0.05, 0.12, 0.0, 0.25])
 
 
 @dataclass
@@ -69,7 +68,7 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
     ms = np.zeros(n)
     an_ms = np.full(n, np.nan)
     det = np.zeros(n, bool)
-    rest = ArmPose(REST_LEFT.copy())
+    rest = ArmPose(REST.copy())  # the left arm hangs
     for k in range(n):
         pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi, 0.0, rest, ArmPose(q[k]))
         pose.right.pronation = face_pronation(body, pose, "right", cam.T_world_camera[:3, 3])
@@ -137,7 +136,7 @@ def depth_gesture_set(operators, n_gestures: int = 4, steering_frames: int = 0,
     return out
 
 
-def filled(q: np.ndarray, rest: np.ndarray = np.array([0.05, 0.12, 0.0, 0.25])) -> np.ndarray:
+def filled(q: np.ndarray, rest: np.ndarray = REST) -> np.ndarray:
     """Angles with the frames that have none (no head seen) holding the previous ones."""
     q = np.array(q, dtype=float)
     for k in range(len(q)):

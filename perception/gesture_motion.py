@@ -109,10 +109,8 @@ def steering_sequence(rng: np.random.Generator, style: GestureStyle, n: int) -> 
     return q + style.noise_rad * rng.standard_normal(q.shape)
 
 
-def operator_sequences(operator: int, n_sequences: int = 3, noise_deg: float = 3.0,
-                       steering: bool = False):
-    """[(angles, labels)] of one operator: gesturing arm sequences plus idle-arm ones (and, with
-    `steering`, a hand-guiding arm labelled idle, for a classifier that runs during teleop)."""
+def operator_sequences(operator: int, n_sequences: int = 3, noise_deg: float = 3.0):
+    """[(angles, labels)] of one operator: gesturing arm sequences plus idle-arm ones."""
     rng = np.random.default_rng(70_000 + operator)
     style = GestureStyle.random(rng, noise_deg)
     out = []
@@ -121,7 +119,4 @@ def operator_sequences(operator: int, n_sequences: int = 3, noise_deg: float = 3
         out.append((q, lab))
     q_idle = idle_sequence(rng, style, 300)
     out.append((q_idle, np.zeros(len(q_idle), int)))
-    if steering:
-        q_s = steering_sequence(np.random.default_rng(71_000 + operator), style, 450)
-        out.append((q_s, np.zeros(len(q_s), int)))
     return out

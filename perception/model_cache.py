@@ -63,7 +63,7 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
 
     return _cached_or_trained(
         cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}.joblib",
-        "feature_version", FEATURE_VERSION, "assembly model on rendered top-view operators", train)
+        "feature_version", FEATURE_VERSION, "assembly", "rendered top-view operators", train)
 
 
 FIVE_STATE_VERSION = 2  # bump when the training data or the classifier's inputs change
@@ -92,17 +92,17 @@ def default_five_state_model(operators: int = 10):
         return clf
 
     return _cached_or_trained(cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}.joblib",
-                              "version", FIVE_STATE_VERSION,
-                              "five-state gesture model on rendered operators", train)
+                              "version", FIVE_STATE_VERSION, "five-state gesture",
+                              "rendered operators", train)
 
 
-def _cached_or_trained(path: Path, version_attr: str, version: int, what: str, train):
-    """The cached model at `path` (of this version), or `train()`'s, then cached."""
+def _cached_or_trained(path: Path, version_attr: str, version: int, what: str, data: str, train):
+    """The cached `what` model at `path` (of this version), or `train()`'s, then cached."""
     obj = _cached(path, version_attr, version)
     if obj is not None:
         return obj
-    print(f"training the default {what} -> {path}", file=sys.stderr)
-    return _store(path, train(), what.split(" on ")[0])
+    print(f"training the default {what} model on {data} -> {path}", file=sys.stderr)
+    return _store(path, train(), what)
 
 
 def _cached(path: Path, version_attr: str, version: int):

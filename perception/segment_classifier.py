@@ -20,7 +20,7 @@ from sklearn.svm import SVC
 from perception.skeleton import Segment, body_features, skeleton_features
 
 FEATURE_SETS = ("arm", "arm+body")
-N_ARM = 14
+N_ARM = 14  # skeleton_features' columns; body_features' follow
 
 
 def segment_vector(features: np.ndarray, steps: int = 12) -> np.ndarray:

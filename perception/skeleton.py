@@ -54,9 +54,6 @@ def skeleton_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
     return out
 
 
-BODY_FEATURES = 7
-
-
 def body_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
     """(frames, 7) whole-body numbers: the hip centre's displacement since the first frame (in
     that frame's torso axes, over the shoulder width), the trunk's lean from vertical [rad],

@@ -121,7 +121,6 @@ class TeleopPolicy:
         self._g_count = 0
         self._spots: list[np.ndarray] = []
         self._acted: set[str] = set()  # the gestures acted on in this stroke
-        self.gesture_actions: list[tuple[int, str, np.ndarray | None]] = []  # (stamp, action, spot)
         c = self.config
         self._filter = OneEuro(c.filter_min_cutoff_hz, c.filter_beta) if c.filter_min_cutoff_hz > 0 else None
 
@@ -201,7 +200,6 @@ class TeleopPolicy:
             # a wave is deliberate, seen all along (not an arm coming back into view): it
             # also lets go of an engaged clutch
             self._acted.add("hello")
-            self.gesture_actions.append((msg.stamp_ns, "hello", None))
             if cfg.hello_action == "acknowledge":
                 return Decision("acknowledge", None, "hello")
             self._disengage("hello")
@@ -213,7 +211,6 @@ class TeleopPolicy:
                 return NONE  # a pointing is held: wait for enough of the stroke's rays
             p = np.median(np.array(self._spots[-cfg.point_frames:]), axis=0)
             self._acted.add("pointing")
-            self.gesture_actions.append((msg.stamp_ns, "pointing", p))
             p = p + np.array([0.0, 0.0, cfg.point_hover_m])
             return Decision("move", pin.SE3(tcp_now.rotation, p), "pointing")
         return NONE

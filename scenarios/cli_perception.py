@@ -345,7 +345,9 @@ def add_teleop_command(sub: argparse._SubParsersAction) -> None:
                        "open palm resumes; pointing at the table (while disengaged) moves the "
                        "TCP 15 cm above the pointed spot, hello sends it home. Settings in a "
                        "TOML file: duration_s, fps, resolution, noise_mm, scale, seed, "
-                       "filter_min_cutoff_hz, filter_beta, hello_action. Lockstep by default (deterministic); --realtime runs perception "
+                       "filter_min_cutoff_hz, filter_beta, hello_action, engage_frames, "
+                       "engage_dwell_m. Lockstep by default (deterministic); --realtime runs "
+                       "perception "
                        "and controller as separate processes over Zenoh and measures latency. "
                        "Writes metrics.json, report.md and teleop.png (and teleop.mp4 with --video).")
     p.add_argument("--config", default=None, help="a TOML file with TeleopRunConfig settings")
