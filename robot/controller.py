@@ -45,6 +45,10 @@ class ControllerConfig:
     ik: IkConfig = field(default_factory=IkConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     gripper_open: float = 0.03  # [m] per finger
+    # follow the IK reference by velocity (robot.trajectory): for smooth planned paths, where
+    # Ruckig's state follower stalls behind fast joints; a noisy camera-rate stream is
+    # smoothed better by the state follower (5 mm target noise: 20 -> 25 mm TCP RMS)
+    follow_velocity: bool = False
 
 
 class Tick(NamedTuple):
@@ -75,7 +79,10 @@ class Controller:
             arm.limits.v_max, cfg.a_max, cfg.j_max, q_min=arm.limits.q_min,
             q_max=arm.limits.q_max, grip_range=(-1e-3, arm.finger_travel + 1e-3),
         )
-        self.traj = JointTrajectory(limits, cfg.dt_s, np.append(q0, cfg.gripper_open))
+        # with follow_velocity the joints follow the IK reference by velocity; the gripper
+        # always goes to its target
+        self.traj = JointTrajectory(limits, cfg.dt_s, np.append(q0, cfg.gripper_open),
+                                    follow_dofs=(np.arange(8) < 7) & cfg.follow_velocity)
         self.q_ref = np.array(q0, dtype=float)
         self.dq_ref = np.zeros(arm.nq)  # [rad/s] velocity of the reference, fed to Ruckig
         self.ddq_ref = np.zeros(arm.nq)  # [rad/s^2] its acceleration, fed to Ruckig

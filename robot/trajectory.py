@@ -10,6 +10,23 @@ So each update is checked by a safety filter: if a DoF could no longer brake
 to rest inside its limits from the new state (`robot.braking`), the tick is
 computed again from the previous, safe state with that DoF braking. Braking
 from a safe state stays safe, so the positions never leave the limits.
+
+Following a moving reference (`update(target, target_velocity)`), the
+`follow_dofs` use Ruckig's velocity interface: the reference's velocity plus
+`follow_gain` times the position error. Ruckig's position interface aims at
+the reference's state as if it would stay put; a follower a little behind
+and a little slower than a fast reference then has no short profile to it,
+and the time-optimal one backs off first (measured on a fetch of the
+assembly cell: the elbow stalled 12 deg behind a 60 deg/s reference, the TCP
+10 cm off its path). The velocity follower stays within 1.3 deg of the same
+reference. The correction is capped at sqrt(a_max |error|), the speed that
+half the acceleration limit brakes away within the error: a reference that
+jumps (a new path started from a moving arm) is caught with a small
+overshoot (7 % of a 0.3 rad jump), where a linear law at 20 1/s rang for
+seconds at 6 cm. The jerk limit
+delays the loop: with the reference's acceleration fed in too, or with a
+gain from 15 1/s on, it falls into a limit cycle (+-3.6 deg on a 0.16 m/s
+circle); 5 1/s keeps a margin of three.
 """
 
 from __future__ import annotations
@@ -31,6 +48,7 @@ from ruckig import (
 from robot.braking import stop_position
 from robot.errors import TrajectoryError
 
+FOLLOW_GAIN = 5.0  # [1/s] velocity follower: position error -> velocity correction
 RESULT_NAMES = {int(v): k for k, v in Result.__members__.items()}
 
 
@@ -80,8 +98,12 @@ class JointTrajectory:
 
     LIMIT_BUFFER = 1e-6  # [rad | m] kept inside the position limits against round-off
 
-    def __init__(self, limits: TrajectoryLimits, dt_s: float, q0: np.ndarray):
+    def __init__(self, limits: TrajectoryLimits, dt_s: float, q0: np.ndarray,
+                 follow_gain: float = FOLLOW_GAIN, follow_dofs: np.ndarray | None = None):
         self.limits = limits
+        if not follow_gain > 0:
+            raise ValueError(f"follow_gain must be positive [1/s], got {follow_gain}")
+        self.follow_gain = float(follow_gain)
         self.dt_s = dt_s
         self.dofs = len(limits.v_max)
         self._otg = Ruckig(self.dofs, dt_s)
@@ -92,6 +114,13 @@ class JointTrajectory:
         inp.max_acceleration = limits.a_max.tolist()
         inp.max_jerk = limits.j_max.tolist()
         self._position_interface = [ControlInterface.Position] * self.dofs
+        self._velocity_interface = [ControlInterface.Velocity] * self.dofs
+        follow = np.zeros(self.dofs, bool) if follow_dofs is None else np.asarray(follow_dofs, bool)
+        if follow.shape != (self.dofs,):
+            raise ValueError(f"follow_dofs needs {self.dofs} entries, got {follow.shape}")
+        self._follow = follow
+        self._follow_interface = [ControlInterface.Velocity if f else ControlInterface.Position
+                                  for f in follow]
         self.filter_interventions = 0  # ticks on which the safety filter made a DoF brake
         self.feedforward_fallbacks = 0  # ticks followed without the acceleration feed-forward
         self.reset(q0)
@@ -107,6 +136,7 @@ class JointTrajectory:
         inp.target_velocity = zeros
         inp.target_acceleration = zeros
         inp.control_interface = ControlInterface.Position
+        inp.per_dof_control_interface = self._position_interface
         self.stopping = False
 
     @property
@@ -132,15 +162,21 @@ class JointTrajectory:
 
         Without `target_velocity` this is a point-to-point move to rest, all DoF
         time-synchronized. With it (and `target_acceleration`, default zero) the
-        generator follows a moving reference, each DoF time-optimal on its own:
-        without the reference's velocity and acceleration Ruckig would plan to
-        stop at every sample and lag behind (25 mrad on a slow sinusoid, against
-        0.5 mrad with them). Both are clipped to the limits.
+        generator follows a moving reference, each DoF on its own: the
+        `follow_dofs` by velocity (reference velocity + gain x position error,
+        see the module docstring), the others toward the reference's state
+        (with `target_acceleration` as its acceleration). Without the
+        reference's velocity Ruckig would plan to stop at every sample and lag
+        behind. Velocities and accelerations are clipped to the limits.
 
         Raises:
             TrajectoryError: Ruckig returned an error code (named in the message).
         """
         inp = self._inp
+        if target is None and not self.stopping and \
+                inp.per_dof_control_interface == self._follow_interface and self._follow.any():
+            # no new reference for a velocity follower: brake, do not coast on at its speed
+            inp.target_velocity = np.where(self._follow, 0.0, inp.target_velocity).tolist()
         if target is not None:
             if self.stopping:
                 inp.control_interface = ControlInterface.Position
@@ -151,14 +187,25 @@ class JointTrajectory:
                 inp.target_velocity = [0.0] * self.dofs
                 inp.target_acceleration = [0.0] * self.dofs
                 inp.synchronization = Synchronization.Time
+                inp.per_dof_control_interface = self._position_interface
             else:
+                follow = self._follow
+                v_ref = np.asarray(target_velocity, dtype=float)
+                error = np.asarray(target, dtype=float) - np.array(inp.current_position)
+                # the correction never asks for more speed than can be braked away within
+                # the error (half the acceleration limit, the rest is the reference's)
+                corr = np.sign(error) * np.minimum(self.follow_gain * np.abs(error),
+                                                   np.sqrt(lim.a_max * np.abs(error)))
+                v = np.where(follow, v_ref + corr, v_ref)
                 # 0.98: keep Ruckig's own validity check (v + a^2 / 2j <= v_max) satisfied.
-                v = np.clip(target_velocity, -0.98 * lim.v_max, 0.98 * lim.v_max)
+                v = np.clip(v, -0.98 * lim.v_max, 0.98 * lim.v_max)
                 acc = np.zeros(self.dofs) if target_acceleration is None else target_acceleration
                 a_ok = np.minimum(lim.a_max, np.sqrt(2 * lim.j_max * (0.98 * lim.v_max - np.abs(v))))
+                acc = np.where(follow, 0.0, np.clip(acc, -a_ok, a_ok))
                 inp.target_velocity = v.tolist()
-                inp.target_acceleration = np.clip(acc, -a_ok, a_ok).tolist()
+                inp.target_acceleration = acc.tolist()
                 inp.synchronization = Synchronization.No
+                inp.per_dof_control_interface = self._follow_interface
         try:
             result = self._otg.update(inp, self._out)
         except RuckigError:
@@ -206,8 +253,9 @@ class JointTrajectory:
         self.filter_interventions += 1
         inp = self._inp
         saved = (inp.target_velocity, inp.target_acceleration, inp.synchronization)
+        interfaces = list(inp.per_dof_control_interface or self._position_interface)
         inp.per_dof_control_interface = [
-            ControlInterface.Velocity if u else ControlInterface.Position for u in unsafe
+            ControlInterface.Velocity if u else c for u, c in zip(unsafe, interfaces)
         ]
         vel = np.where(unsafe, 0.0, saved[0])
         acc = np.where(unsafe, 0.0, saved[1])
@@ -216,7 +264,7 @@ class JointTrajectory:
         try:
             code = int(self._otg.update(inp, out))
         finally:
-            inp.per_dof_control_interface = self._position_interface
+            inp.per_dof_control_interface = interfaces
             inp.target_velocity, inp.target_acceleration, inp.synchronization = saved
         if code < 0:
             raise TrajectoryError(code, RESULT_NAMES.get(code, "unknown"), "while braking")
@@ -233,6 +281,7 @@ class JointTrajectory:
         """Brake to rest within the acceleration and jerk limits from the next update on."""
         inp = self._inp
         inp.control_interface = ControlInterface.Velocity
+        inp.per_dof_control_interface = self._velocity_interface
         zeros = [0.0] * self.dofs
         inp.target_velocity = zeros
         inp.target_acceleration = zeros

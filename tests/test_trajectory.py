@@ -75,3 +75,58 @@ def test_ruckig_errors_become_trajectory_error_naming_the_code():
     tr = JointTrajectory(lim, DT, np.zeros(1))
     with pytest.raises(TrajectoryError, match=r"-100 \(ErrorInvalidInput\)"):
         tr.update(np.array([np.nan]))
+
+
+def _min_jerk_ref(d, T, t):
+    """Position, velocity and acceleration of a minimum-jerk move of d in T at time t."""
+    s = np.clip(t / T, 0.0, 1.0)
+    return (d * s**3 * (10 - 15 * s + 6 * s * s), d / T * 30 * s * s * (1 - s) ** 2,
+            d / T**2 * 60 * s * (1 - s) * (1 - 2 * s) * (t < T))
+
+
+def test_velocity_follower_keeps_up_with_a_fast_reference_within_limits():
+    """A move asking 90 % of the speed limit at its peak: the velocity follower stays close to
+    the analytic reference all the way and ends on it, inside every limit."""
+    lim = TrajectoryLimits(np.array([1.3]), np.array([8.0]), np.array([80.0]))
+    d, T = 1.0, 1.875 * 1.0 / (0.9 * 1.3)  # peak speed 1.875 d / T = 0.9 v_max
+    tr = JointTrajectory(lim, DT, np.zeros(1), follow_dofs=np.array([True]))
+    states, errors = [], []
+    for k in range(1, int((T + 1.0) / DT)):
+        p, v, a = _min_jerk_ref(d, T, k * DT)
+        s = tr.update(np.array([p]), np.array([v]), np.array([a]))
+        states.append(s)
+        errors.append(abs(s.position[0] - p))
+    _check_limits(states, lim)
+    assert max(errors) < 0.02  # rad
+    assert abs(states[-1].position[0] - d) < 1e-4 and abs(states[-1].velocity[0]) < 1e-3
+
+
+def test_velocity_follower_catches_a_jumping_reference_without_ringing():
+    """A reference that jumps 0.3 rad and stays: reached with one small overshoot, then
+    settled (a jerk-limited loop with too much gain would swing around it)."""
+    lim = TrajectoryLimits(np.array([1.3]), np.array([8.0]), np.array([80.0]))
+    tr = JointTrajectory(lim, DT, np.zeros(1), follow_dofs=np.array([True]))
+    pos = np.array([tr.update(np.array([0.3]), np.zeros(1)).position[0] for _ in range(4000)])
+    assert pos.max() <= 0.3 * 1.10
+    crossings = np.count_nonzero(np.diff(np.sign(pos - 0.3)) != 0)
+    assert crossings <= 2
+    assert abs(pos[-1] - 0.3) < 1e-4
+
+
+def test_velocity_follower_without_a_new_reference_brakes():
+    lim = TrajectoryLimits(np.array([1.3]), np.array([8.0]), np.array([80.0]))
+    tr = JointTrajectory(lim, DT, np.zeros(1), follow_dofs=np.array([True]))
+    for k in range(300):  # moving at 0.5 rad/s
+        tr.update(np.array([0.5 * k * DT]), np.array([0.5]))
+    assert tr.velocity[0] > 0.3
+    states = [tr.update() for _ in range(1000)]
+    assert abs(states[-1].velocity[0]) < 1e-6  # stopped instead of coasting on
+    _check_limits(states, lim)
+
+
+def test_follow_settings_are_checked():
+    lim = TrajectoryLimits(np.array([1.0, 1.0]), np.array([5.0, 5.0]), np.array([50.0, 50.0]))
+    with pytest.raises(ValueError, match="follow_gain"):
+        JointTrajectory(lim, DT, np.zeros(2), follow_gain=0.0)
+    with pytest.raises(ValueError, match="follow_dofs"):
+        JointTrajectory(lim, DT, np.zeros(2), follow_dofs=np.array([True]))
