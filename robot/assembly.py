@@ -14,8 +14,13 @@ Policies:
   so far (learned online, so a slow or fast operator is followed); each of the
   next takes must be in its slot `margin_s` before the operator reaches for
   it, and since one arm fetches one part at a time the latest start times are
-  scheduled backward from the last take (a just-in-time plan). A fetch starts
-  when its latest start has come and its slot is free.
+  scheduled backward from the last take (a just-in-time plan, `start="latest"`).
+  By default (`start="asap"`) a fetch starts as soon as the arm is free: the
+  timing then only orders the fetches. A fetch needs its slot free; or, when the slot
+  still holds the part of the take before, picked ahead: the arm lifts the
+  part at the feeder and holds it there until the operator has taken the
+  other (`robot.cell_robot`), when that order leaves the parts less late
+  than fetching the other claw's part first.
 
 Unusual events, each with its reaction (all logged, counted, published):
 - low_confidence: a step below `min_confidence` is not acted on (the plan stays);
@@ -54,10 +59,18 @@ class CellConfig:
     away_s: float = 1.5  # no hand seen this long: the operator has left
     pause_s: float = 6.0  # no step change this long (and not waiting for a part): a pause
     horizon: int = 3  # takes planned ahead
+    # anticipative: when a fetch starts. "asap": as soon as the arm is free and a planned
+    # take's slot is free (or it can be picked ahead); "latest": at its latest start time,
+    # just in time. Measured on the scenario: with one arm about as fast as the operator,
+    # any error of the predicted step times makes a just-in-time part late, and the arm
+    # cannot win back the time it stood idle; a part placed early costs nothing
+    start: str = "asap"
 
     def __post_init__(self) -> None:
         if self.policy not in ("anticipative", "reactive"):
             raise ValueError(f"policy must be 'anticipative' or 'reactive', got {self.policy!r}")
+        if self.start not in ("asap", "latest"):
+            raise ValueError(f"start must be 'asap' or 'latest', got {self.start!r}")
 
 
 @dataclass(frozen=True)
@@ -87,6 +100,9 @@ class AssemblyCell:
         self.task = task
         self.log = CellLog()
         self.publish: Callable[[CellState], None] | None = None  # every transition and event
+        # the trays' presence sensors, if the cell has them: slot -> a part lies on it. A
+        # part gone from its tray was taken, even when the recogniser missed the take
+        self.tray_sensor: Callable[[str], bool] | None = None
         self._seq = 0
         self.state = "idle"  # idle | fetching | paused
         self.step, self.cycle, self.active, self.progress = 0, 0, False, 0.0
@@ -188,6 +204,11 @@ class AssemblyCell:
         """The fetch to start now, if any (None while the robot is busy)."""
         cfg = self.config
         self._now = now_s
+        if self.tray_sensor is not None:
+            for slot, placed in self.placed.items():
+                if placed is not None and not self.tray_sensor(slot):
+                    self.placed[slot] = None  # taken (usually before its step is recognised)
+                    self.log.counts["taken_by_tray_sensor"] += 1
         away = self._last_hand is None or now_s - self._last_hand > cfg.away_s
         if away != self.away:
             self.away = away
@@ -224,6 +245,9 @@ class AssemblyCell:
                 waiting = False
         if not waiting:
             free = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None]
+            if cfg.policy == "anticipative" and takes and (not free or free[0] != takes[0]) \
+                    and self._pick_ahead_first(takes, free):
+                free = [takes[0]]
             if not free:
                 return None  # every slot still holds the part of an earlier take
             c, k, _ = free[0]
@@ -233,6 +257,8 @@ class AssemblyCell:
             elif (c, k) != takes[0][:2]:
                 # the next take's slot is still in use: rather than stand idle, prepare the
                 # first later take whose slot is free (the other claw's part)
+                go = True
+            elif cfg.start == "asap":
                 go = True
             else:
                 # latest start times, backward from the last take planned
@@ -250,11 +276,42 @@ class AssemblyCell:
         self._set_state("fetching", f"{comp} for step {k} of cycle {c} ({cfg.policy})")
         return job
 
+    def _pick_ahead_first(self, takes: list, free: list) -> bool:
+        """The next take's slot still holds the part of the take before: fetch its part now
+        anyway (the robot picks it and holds it at the feeder until the slot is free), or
+        first the other claw's part? Picked ahead only when that makes the parts less late
+        (an arm holding a part is an arm that cannot fetch another)."""
+        F, margin = self.fetch_duration, self.config.margin_s
+        pick, place = 0.55 * F, 0.45 * F  # feeder -> lifted part; lifted part -> slot, back
+        _c0, k0, t0 = takes[0]
+        slot = TAKES[k0][1]
+        # the slot frees once the operator has taken the part in it: the take before in the
+        # same slot (under way now when it is not among the upcoming ones)
+        before = [t for _c, k, t in self.upcoming_takes() if TAKES[k][1] == slot and t < t0]
+        t_free = (before[-1] if before else 0.0) + 0.5 * self.step_duration(self.task[k0])
+        need0 = t0 - margin
+        if not free:
+            return True  # nothing else to do: pick ahead
+        need1 = free[0][2] - margin
+        # order A: this part first (picked, held, placed when free), then the other one
+        a0 = max(pick, t_free) + place
+        late_a = max(0.0, a0 - need0, a0 + F - need1)
+        # order B: the other one first, then this one
+        b0 = max(F + pick, t_free) + place
+        late_b = max(0.0, F - need1, b0 - need0)
+        return late_a < late_b
+
     def _waiting_for_part(self) -> bool:
         k = self.step
         return k in TAKES and self.placed[TAKES[k][1]] is None
 
     # -- outcomes from the robot -------------------------------------------------------------
+    def stage(self, job: Job, now_s: float) -> None:
+        """A part already in its slot when the cell starts (a shift starts with loaded trays)."""
+        self.placed[job.slot] = job
+        self._placed_at[job.step] = now_s
+        self.done_jobs.add((job.cycle, job.step))
+
     def job_done(self, job: Job, now_s: float, duration_s: float) -> None:
         self.placed[job.slot] = job
         self._placed_at[job.step] = now_s

@@ -9,6 +9,7 @@ for every fetch. Every tick is recorded for the limit check and the Gantt chart.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +18,9 @@ import pinocchio as pin
 from bridge.messages import HandState, RobotState
 from robot.assembly import Job
 from robot.controller import Controller, ControllerConfig
-from robot.handover import GRIP_OPEN, HandoverGeometry, PathRunner, Segment, fetch_path, holds_part
+from robot.handover import (GRIP_OPEN, HandoverGeometry, PathRunner, PathTiming, Segment,
+                            fetch_path, holds_part)
+from robot.ik import pose_from, solve_ik
 from robot.model import ArmModel
 from robot.proximity import ProximityConfig, ProximityMonitor
 from robot.sim import PartSpec, SimWorld
@@ -40,31 +43,43 @@ class CellRobot:
 
     def __init__(self, world: SimWorld, geo: HandoverGeometry | None = None,
                  ctrl_cfg: ControllerConfig | None = None,
-                 proximity: ProximityConfig | None = None):
+                 proximity: ProximityConfig | None = None, timing: PathTiming | None = None):
         self.world, self.geo = world, geo or HandoverGeometry.default()
         self.arm = ArmModel()
-        self.cfg = ctrl_cfg or ControllerConfig()
+        # fetch paths are smooth and fast: the joints follow them by velocity
+        self.cfg = ctrl_cfg or ControllerConfig(follow_velocity=True)
         q0 = self.arm.q_home()
         self.quat = pin.Quaternion(self.arm.fk(q0).rotation).coeffs()  # TCP pointing down
         self.ctl = Controller(self.arm, q0, self.cfg)
         world.reset_arm(q0, GRIP_OPEN)
-        # a handover cell works closer to the operator than free teleoperation
-        self.monitor = ProximityMonitor(self.arm, proximity or ProximityConfig(slow_m=0.40,
-                                                                               stop_m=0.10))
+        # a handover cell works closer to the operator than free teleoperation, and limits
+        # the arm's speed by the distance (a slow placing goes on beside a reaching hand)
+        self.monitor = ProximityMonitor(self.arm, proximity or ProximityConfig(
+            slow_m=0.40, stop_m=0.10, v_full_mps=1.0))
         for sx, sy, sz in self.geo.slots.values():
             world.add_fixture((0.14, 0.14, sz), (sx, sy, sz / 2))
+        if self.geo.feeder_z > 0:  # the feeder's shelf, one stand under each spot
+            for fx, fy in self.geo.feeder.values():
+                world.add_fixture((0.10, 0.10, self.geo.feeder_z), (fx, fy, self.geo.feeder_z / 2))
         self.target = self.arm.fk(q0).translation.copy()
+        # fetches as fast as the joints allow, with a margin for the straight TCP lines
+        self.timing = timing or PathTiming(joint_speed=0.9 * self.arm.limits.v_max,
+                                           joint_accel=0.8 * self.cfg.a_max)
         self.runner: PathRunner | None = None
         self.job: Job | None = None
         self.part: int | None = None
         self.job_started_s = 0.0
         self.slot_parts: dict[str, int | None] = {s: None for s in self.geo.slots}
         self.q_cmd = q0.copy()
+        self._tcp_cmd = self.target.copy()  # the commanded TCP position of the last tick
+        self.tcp_speed_mps = 0.0  # the commanded TCP's speed [m/s]
         self.rec = TickRecord()
         self.slowdowns = 0
         self.stops = 0
         self._scale_state = "full"
         self.finger = GRIP_OPEN
+        self.holding = False  # a part picked ahead waits for its slot
+        self.slot_free: Callable[[str], bool] | None = None  # the cell's view of the slots
         # start at the wait pose
         self.runner = PathRunner([Segment("to_wait", self.target, np.array(self.geo.wait), 1.2,
                                           GRIP_OPEN)], self.cfg.dt_s)
@@ -90,7 +105,7 @@ class CellRobot:
     def phase(self) -> str:
         if self.runner is None or self.runner.done:
             return "idle"
-        return self.runner.phase
+        return "hold" if self.holding else self.runner.phase
 
     def on_hand(self, msg: HandState, now_ns: int) -> None:
         self.monitor.on_hand(msg, now_ns)
@@ -99,14 +114,28 @@ class CellRobot:
         """Begin a fetch: a new part appears at the component's feeder spot."""
         fx, fy = self.geo.feeder[job.component]
         size = self.geo.part_size
-        self.part = self.world.add_part(PartSpec(job.component, (size,) * 3, (fx, fy, size / 2)))
+        self.part = self.world.add_part(PartSpec(job.component, (size,) * 3,
+                                                 (fx, fy, self.geo.feeder_z + size / 2)))
         self.job, self.job_started_s = job, now_s
-        self.runner = PathRunner(fetch_path(self.geo, job.component, job.slot, self.target),
-                                 self.cfg.dt_s)
+        self.runner = PathRunner(fetch_path(self.geo, job.component, job.slot, self.target,
+                                            self.timing, self._joint_chain()), self.cfg.dt_s)
+
+    def _joint_chain(self):
+        """joint_delta for fetch_path: IK from the arm's commanded joints along the points."""
+        q = [self.q_cmd.copy()]
+
+        def delta(p: np.ndarray) -> np.ndarray:
+            res = solve_ik(self.arm, q[0], pose_from(p, self.quat), self.cfg.ik)
+            dq, q[0] = res.q - q[0], res.q
+            return dq
+
+        return delta
 
     def tick(self, now_ns: int) -> tuple[str, Job | None]:
         """One control period; returns ("", None), ("done", job) or ("grip_lost", job)."""
-        scale = self.monitor.scale(self.q_cmd, now_ns)
+        path_speed = 0.0 if self.runner is None else self.runner.nominal_speed()
+        # the path's own speed, or the arm's if it is still catching up with the path
+        scale = self.monitor.scale(self.q_cmd, now_ns, max(path_speed, self.tcp_speed_mps))
         state = "stop" if scale <= 0.0 else ("slow" if scale < 1.0 else "full")
         if state != self._scale_state:
             if state == "stop":
@@ -115,7 +144,8 @@ class CellRobot:
                 self.slowdowns += 1
             self._scale_state = state
         outcome: tuple[str, Job | None] = ("", None)
-        if self.runner is not None and not self.runner.done:
+        self.holding = self._must_hold()
+        if self.runner is not None and not self.runner.done and not self.holding:
             p, self.finger, finished = self.runner.step(scale)
             self.target = p
             if finished is not None and finished.check_grip and self.job is not None \
@@ -131,12 +161,25 @@ class CellRobot:
         self.ctl.set_gripper(self.finger)
         t = self.ctl.step(now_ns)
         self.q_cmd = t.q
+        tcp = self.arm.fk(t.q).translation
+        self.tcp_speed_mps = float(np.linalg.norm(tcp - self._tcp_cmd)) / self.cfg.dt_s
+        self._tcp_cmd = tcp
         self.world.command(t.q, t.dq, t.finger)
         self.world.step()
         self.rec.q.append(t.q.copy())
         self.rec.dq.append(t.dq.copy())
         self.rec.ddq.append(t.ddq.copy())
         return outcome
+
+    def _must_hold(self) -> bool:
+        """A part picked ahead waits above its feeder until its slot is free."""
+        r, job = self.runner, self.job
+        if r is None or r.done or job is None or r.t_seg > 0.0 or \
+                not r.segments[r.index].needs_slot:
+            return False
+        # the tray's own sensor (a part lies on it) and the cell's plan (its take was seen)
+        return self.slot_parts[job.slot] is not None or \
+            (self.slot_free is not None and not self.slot_free(job.slot))
 
     def _abort_to_wait(self) -> None:
         """The part is gone: open the gripper and go back up, then to the wait pose."""
@@ -160,6 +203,13 @@ class CellRobot:
                           tuple(float(v) for v in tcp), tuple(float(v) for v in self.quat),
                           float(self.finger), "servo", self.phase,
                           arm_points=tuple(float(v) for v in pts.ravel()))
+
+    def stage(self, component: str, slot: str) -> None:
+        """Put a part on the slot's tray directly (the cell starts with loaded trays)."""
+        sx, sy, sz = self.geo.slots[slot]
+        size = self.geo.part_size
+        self.slot_parts[slot] = self.world.add_part(PartSpec(component, (size,) * 3,
+                                                             (sx, sy, sz + size / 2)))
 
     def take(self, slot: str) -> bool:
         """The operator takes the part in `slot` (False if there is none)."""

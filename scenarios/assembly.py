@@ -21,7 +21,7 @@ from perception.assembly_depth import HEADING, TopView
 from perception.assembly_node import AssemblyPerception
 from perception.assembly_online import score_steps
 from perception.raycast import Capsule
-from robot.assembly import AssemblyCell, CellConfig
+from robot.assembly import TAKES, AssemblyCell, CellConfig, Job
 from robot.cell_robot import CellRobot
 from robot.sim import SimConfig, SimWorld
 from scenarios.assembly_operator import DEVIATIONS, AssemblyOperator
@@ -41,6 +41,9 @@ class AssemblyConfig:
     deviations: bool = True  # plan the unusual events over the cycles
     seed: int = 0
     max_cycle_s: float = 120.0  # a run stops (and says so) if a cycle takes longer
+    # the trays hold the first cycle's first two parts when the operator starts (a shift
+    # starts with the cell loaded); False: both start empty and the operator waits for them
+    staged: bool = True
     # "depth": rendered top view -> tracker -> recogniser; "truth": the operator's own
     # time line as AssemblyStep and its true hands as HandStates (the robot side alone)
     perception: str = "depth"
@@ -158,6 +161,13 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
     cell.publish = _publish_cell
     with SimWorld(SimConfig(parts=())) as world:
         robot = CellRobot(world)
+        robot.slot_free = lambda slot: cell.placed[slot] is None
+        cell.tray_sensor = robot.part_in_slot
+        if config.staged:
+            for k in (0, 1):  # G1's and G2's parts
+                comp, slot = TAKES[k]
+                robot.stage(comp, slot)
+                cell.stage(Job(comp, slot, k, 0), 0.0)
         dt = robot.cfg.dt_s
         frame_every = int(round(1.0 / (view.fps * dt)))
         drop_cycle = next((c for c, d in plan.items() if "drop" in d), None)

@@ -11,6 +11,7 @@ from robot.model import ArmModel
 from scenarios.assembly import RunResult, step_accuracy
 from scenarios.report import limit_violations
 
+# "hold" (a part picked ahead, waiting above its feeder for the slot) is waiting, not work
 ROBOT_WORK = ("to_feeder", "grip", "carry", "place", "retreat", "recover", "to_wait")
 
 
@@ -110,7 +111,7 @@ def run_metrics(res: RunResult) -> dict:
                             "per_cycle": [r(v) for v in op_idle]},
         "robot_idle_s": {"mean": r(np.mean(robot_idle)) if robot_idle else None,
                          "per_cycle": [r(v) for v in robot_idle]},
-        "clean_cycles": {"cycles": clean,  # no deviation planned, not the first (empty slots)
+        "clean_cycles": {"cycles": clean,  # no deviation planned, not the first
                          "cycle_time_s": r(np.mean([cyc[i] for i in clean])) if clean else None,
                          "operator_idle_s": r(np.mean([op_idle[i] for i in clean])) if clean else None},
         "step_accuracy": r(acc) if res.step_log and n else None, "steps_recognised": ok, "steps": n,
@@ -145,7 +146,7 @@ GANTT_COLOURS = {"wait": "tab:red", "rest": "0.85", "away": "0.5", "reach": "tab
                  "G1": "tab:blue", "G2": "tab:cyan", "G3": "tab:green", "G4": "tab:olive",
                  "G5": "tab:purple", "to_feeder": "tab:orange", "grip": "tab:brown",
                  "carry": "gold", "place": "tab:green", "retreat": "0.6", "recover": "tab:red",
-                 "to_wait": "0.7", "idle": "white"}
+                 "to_wait": "0.7", "hold": "khaki", "idle": "white"}
 
 
 def gantt(path: Path, results: dict[str, RunResult]) -> None:
@@ -176,8 +177,8 @@ def gantt(path: Path, results: dict[str, RunResult]) -> None:
     ax.set_yticks([y for y, _ in lanes], [n for _, n in lanes], fontsize=8)
     ax.set_xlabel("time [s] (dotted: end of a task cycle)")
     ax.set_title("assembly cell: operator and robot activity (red: operator waiting for a part)")
-    keys = ["wait", "rest", "G1", "G2", "G3", "G4", "G5", "to_feeder", "carry", "place", "retreat",
-            "recover", "idle"]
+    keys = ["wait", "rest", "G1", "G2", "G3", "G4", "G5", "to_feeder", "carry", "hold", "place",
+            "retreat", "recover", "idle"]
     ax.legend(handles=[Patch(facecolor=GANTT_COLOURS[k], edgecolor="k", label=k) for k in keys],
               ncol=7, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.25))
     fig.tight_layout()
@@ -208,7 +209,7 @@ def write_report(out: Path, metrics: dict, cmp: dict, command: str) -> None:
         lines += ["", f"Cycle time, anticipative against reactive: "
                       f"{100 * cmp['cycle_time_reduction']:.1f} % shorter"
                       + (f" ({100 * cmp['cycle_time_reduction_after_first_cycle']:.1f} % after "
-                         "the first cycle, which both start with empty slots)"
+                         "the first cycle)"
                          if cmp.get("cycle_time_reduction_after_first_cycle") is not None else "")
                       + "."]
         if cmp.get("clean_cycle_time_reduction") is not None:

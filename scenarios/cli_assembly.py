@@ -32,7 +32,7 @@ def _assembly(args: argparse.Namespace) -> int:
     results, metrics = {}, {}
     for pol in policies:
         cfg = AssemblyConfig(cycles=args.cycles, policy=pol, deviations=not args.no_deviations,
-                             seed=args.seed)
+                             seed=args.seed, staged=not args.empty_start)
         with tqdm(desc=pol, unit=" sim s", file=sys.stderr, bar_format="{desc}: {n:.0f} sim s "
                   "[{elapsed}, {rate_fmt}]") as bar:
             def progress(t: float, bar=bar) -> None:
@@ -49,7 +49,8 @@ def _assembly(args: argparse.Namespace) -> int:
     cmp = compare(metrics)
     gantt(out / "gantt.png", results)
     command = " ".join(["gesturearm assembly", f"--cycles {args.cycles}", f"--policy {args.policy}"]
-                       + (["--no-deviations"] if args.no_deviations else []))
+                       + (["--no-deviations"] if args.no_deviations else [])
+                       + (["--empty-start"] if args.empty_start else []))
     write_report(out, metrics, cmp, command)
     print((out / "report.md").read_text())
     print(f"wrote {out}/metrics.json, report.md, gantt.png, cell_states_*.jsonl")
@@ -86,6 +87,9 @@ def add_assembly_command(sub) -> None:
                    help="which robot policy (default: both, on the same operators)")
     p.add_argument("--out", default="out/assembly", help="output folder (default: %(default)s)")
     p.add_argument("--no-deviations", action="store_true", help="the operators keep to the script")
+    p.add_argument("--empty-start", action="store_true",
+                   help="start with empty trays (default: the first two parts are in them, as at "
+                        "the start of a shift); the first operator then waits for both")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     p.add_argument("--publish", action="store_true",
                    help="also publish every CellState over Zenoh (transport flags below)")

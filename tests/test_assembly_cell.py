@@ -55,7 +55,8 @@ def test_anticipative_fetches_the_next_part_while_the_operator_works():
 
 
 def test_anticipative_is_just_in_time_for_a_slow_operator():
-    cell = AssemblyCell(CellConfig(policy="anticipative", fetch_s=5.0, margin_s=1.0))
+    cell = AssemblyCell(CellConfig(policy="anticipative", fetch_s=5.0, margin_s=1.0,
+                                   start="latest"))
     t = 0.0
     for k in range(4):  # every step takes this operator 6 s; parts are there in time
         _step(cell, t, k, ASSEMBLY_TASK[k])
@@ -195,3 +196,52 @@ def test_every_transition_and_event_is_published_over_zenoh():
     assert [m.why for m in got if m.event] == [name for _t, name, _r in cell.log.events]
     assert any(m.event for m in got) and got[0].job == "c1->right" and got[0].state == "fetching"
     assert [m.seq for m in got] == list(range(1, len(got) + 1))
+
+
+def test_anticipative_fetches_as_soon_as_the_arm_is_free_by_default():
+    """start="asap": the next part is fetched at once, even with the take far ahead."""
+    decided = {}
+    for start in ("asap", "latest"):
+        cell = AssemblyCell(CellConfig(policy="anticipative", step_s=20.0, start=start))
+        cell.done_jobs |= {(0, 0), (0, 1)}  # c1 and c2 delivered and taken
+        _step(cell, 0.0, 2)  # joining; c3 (step 4) is needed in about 40 s
+        decided[start] = cell.decide(0.0, robot_busy=False)
+    assert decided["asap"] == Job("c3", "right", 4, 0)
+    assert decided["latest"] is None  # just in time is much later
+    with pytest.raises(ValueError, match="start"):
+        CellConfig(start="whenever")
+
+
+def _cell_after_c3_placed(step_s):
+    """Cycle 0, the operator at step 3 (G4); c3 (step 4) lies in the right slot, c2 of
+    cycle 0 was taken; next: c3's take, then c1 and c2 of cycle 1."""
+    cell = AssemblyCell(CellConfig(policy="anticipative", step_s=step_s, fetch_s=5.0,
+                                   margin_s=1.0))
+    for k in range(4):  # this operator's steps take step_s each
+        _step(cell, k * step_s, k, ASSEMBLY_TASK[k])
+    cell.stage(Job("c3", "right", 4, 0), 3 * step_s)
+    for k in (0, 1):
+        cell.done_jobs.add((0, k))
+    return cell, 3 * step_s + 0.5
+
+
+def test_next_part_is_picked_ahead_when_its_slot_frees_before_the_other_is_needed():
+    # c1 (right, cycle 1) is needed before c2 (left): holding c1 until c3 is taken and then
+    # placing it beats fetching c2 first and c1 too late
+    cell, now = _cell_after_c3_placed(step_s=2.0)
+    assert cell.decide(now, robot_busy=False) == Job("c1", "right", 0, 1)
+
+
+def test_the_other_claws_part_comes_first_when_the_slot_stays_busy_for_long():
+    # a slow operator: c3 is taken only in ~10 s; fetching c2 first loses nothing
+    cell, now = _cell_after_c3_placed(step_s=10.0)
+    assert cell.decide(now, robot_busy=False) == Job("c2", "left", 1, 1)
+
+
+def test_staged_parts_are_not_fetched_again():
+    cell = AssemblyCell(CellConfig(policy="anticipative"))
+    cell.stage(Job("c1", "right", 0, 0), 0.0)
+    cell.stage(Job("c2", "left", 1, 0), 0.0)
+    _step(cell, 0.0, 0)
+    job = cell.decide(0.0, robot_busy=False)
+    assert job is None or (job.step, job.cycle) not in ((0, 0), (1, 0))
