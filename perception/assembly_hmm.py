@@ -4,7 +4,9 @@ Each frame's 36-number feature (two head->hand routes, 6 points each) is
 quantised by k-means (K = 20) into a symbol; one CategoricalHMM per gesture
 (hmmlearn) scores a window of symbols; the best gesture wins unless its
 log-likelihood per frame is below the rejection threshold (then "none"),
-set from the training performances.
+set from the training performances. A join and a screw are then told apart
+by how far the hands travel for how far they go (`perception.join_screw`),
+which the symbols lose.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from hmmlearn.hmm import CategoricalHMM
 from sklearn.cluster import KMeans
 
 from perception.assembly_motion import GESTURES
+from perception.join_screw import JoinScrew
 
-FEATURE_VERSION = 2  # 2: top-view depth routes in the operator's frame / head height
+FEATURE_VERSION = 3  # 2: top-view depth routes in the operator's frame / head height;
+# 3: + the join/screw separator
 
 
 class AssemblyClassifier:
@@ -54,7 +58,17 @@ class AssemblyClassifier:
                 scores.append(self._score(self.km.predict(f))[lab])
         # reject a window scoring below every training performance's own model, with margin
         self.reject_per_frame = float(np.percentile(scores, 1)) - 0.5
+        labels = {lab for lab, _ in performances}
+        self.join_screw = JoinScrew().fit(performances) if {"G3", "G4"} <= labels else None
         return self
+
+    def join_or_screw(self, features: np.ndarray, prior_log_odds: float = 0.0) -> tuple[str, float]:
+        """For a window the HMMs call G3 or G4: which of the two, and its probability.
+        `prior_log_odds` favours the screw (> 0) or the join (< 0), e.g. the task's order."""
+        p = self.join_screw.p_screw(features)
+        lo = np.log(max(p, 1e-9) / max(1 - p, 1e-9)) + prior_log_odds
+        p = float(1.0 / (1.0 + np.exp(-lo)))
+        return ("G4", p) if p >= 0.5 else ("G3", 1.0 - p)
 
     def _score(self, symbols: np.ndarray) -> dict[str, float]:
         out = {}
@@ -69,7 +83,11 @@ class AssemblyClassifier:
         """The gesture of a window of frames (or "none"), with per-frame log-likelihoods."""
         s = self._score(self.km.predict(features))
         best = max(s, key=s.get)
-        return (best if s[best] >= self.reject_per_frame else "none"), s
+        if s[best] < self.reject_per_frame:
+            return "none", s
+        if best in ("G3", "G4") and getattr(self, "join_screw", None) is not None:
+            best, _ = self.join_or_screw(features)
+        return best, s
 
 
 def confusion(clf: AssemblyClassifier, performances) -> dict:

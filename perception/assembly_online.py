@@ -11,6 +11,8 @@ away from it. `AssemblyRecognizer.update(feature)`, once per top-view frame:
    k-means symbols + discrete HMMs) and the "none" model; the task prior
    favours the expected step by `expected_bonus` nats; below the classifier's
    rejection threshold per frame, or won by "none", the motion was no gesture;
+   a window won by the join or the screw gets a second look at how far the
+   hands travel (`perception.join_screw`);
 3. while the gesture is under way the same scoring of the window so far gives
    the gesture and its progress (frames over the gesture's mean length);
 4. the task tracker follows ASSEMBLY_TASK: the expected gesture completes its
@@ -81,10 +83,17 @@ class AssemblyRecognizer:
         post = np.exp(ll - ll.max())
         post /= post.sum()
         i = int(np.argmax(ll))
-        best = names[i]
+        best, conf = names[i], float(post[i])
         if best != "none" and s[best] < self.clf.reject_per_frame:
             best = "none"
-        return best, float(post[i]), s
+        elif best in ("G3", "G4") and getattr(self.clf, "join_screw", None) is not None:
+            # the symbols confuse a join with a screwing: a second look, the task's order as
+            # the prior (the same bonus, as log odds)
+            prior = self.expected_bonus * ((expected == "G4") - (expected == "G3"))
+            pair = sum(float(post[names.index(g)]) for g in ("G3", "G4") if g in names)
+            best, p = self.clf.join_or_screw(np.asarray(frames), prior)
+            conf = pair * p
+        return best, conf, s
 
     def update(self, feature: np.ndarray) -> StepEstimate:
         """One frame's 36-number feature in, the current estimate out."""

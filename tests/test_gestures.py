@@ -135,3 +135,39 @@ def test_utkinect_whole_body_actions_pick_body_features_and_are_recognised():
     assert len({s.label for s in segs}) == 10
     r = cross_person(segs, {"s08", "s09", "s10"})
     assert r["features"]["features"] == "arm+body" and r["accuracy"] >= 0.85, r
+
+
+def test_travel_ratio_sees_a_to_and_fro_that_the_excursion_does_not():
+    """Out to 0.2 m and back: the path is twice the excursion (ratio 1); a to-and-fro of
+    +-5 cm, 4 times, at the far end adds 0.8 m of path and nothing to the excursion."""
+    from perception.join_screw import RIGHT, join_screw_features
+
+    n = 60
+    out_back = np.zeros((n, 36))
+    s = np.r_[np.linspace(0, 1, n // 2), np.linspace(1, 0, n // 2)]
+    out_back[:, RIGHT[0]] = 0.2 * s
+    lo, _, _ = join_screw_features(out_back)
+    assert np.exp(lo) == pytest.approx(1.0, abs=0.05)
+    screw = np.zeros((3 * n, 36))
+    screw[:n // 2, RIGHT[0]] = 0.2 * np.linspace(0, 1, n // 2)
+    t = np.linspace(0, 4, 2 * n)
+    screw[n // 2:n // 2 + 2 * n, RIGHT[0]] = 0.2
+    screw[n // 2:n // 2 + 2 * n, RIGHT[1]] = 0.05 * np.sin(2 * np.pi * t)
+    screw[n // 2 + 2 * n:, RIGHT[0]] = 0.2 * np.linspace(1, 0, n // 2)
+    ls, _, _ = join_screw_features(screw)
+    path = 0.4 + 4 * 4 * 0.05  # out and back, plus 4 periods of 4 x 5 cm
+    assert np.exp(ls) == pytest.approx(path / 0.4, rel=0.15)
+
+
+def test_join_and_screw_are_told_apart_on_operators_never_seen():
+    from perception.assembly_motion import operator_performances
+    from perception.join_screw import JoinScrew
+
+    train = [p for o in range(5) for p in operator_performances(o, repeats=3)]
+    test = [(g, f) for o in range(400, 404) for g, f in operator_performances(o, repeats=3)
+            if g in ("G3", "G4")]
+    js = JoinScrew().fit(train)
+    right = sum((js.p_screw(f) >= 0.5) == (g == "G4") for g, f in test)
+    assert right / len(test) >= 0.95
+    with pytest.raises(ValueError, match="G3 and G4"):
+        JoinScrew().fit([p for p in train if p[0] != "G4"])
