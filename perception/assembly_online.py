@@ -88,8 +88,12 @@ class AssemblyRecognizer:
             best = "none"
         elif best in ("G3", "G4") and getattr(self.clf, "join_screw", None) is not None:
             # the symbols confuse a join with a screwing: a second look, the task's order as
-            # the prior (the same bonus, as log odds)
-            prior = self.expected_bonus * ((expected == "G4") - (expected == "G3"))
+            # the prior, in log odds: the expected gesture its bonus, the one just done half
+            # of it (a repeat keeps the plan; a skip, which the other would be, moves it)
+            previous = self.task[(self.step - 1) % len(self.task)]
+            bonus = {g: self.expected_bonus if g == expected else
+                     0.5 * self.expected_bonus if g == previous else 0.0 for g in ("G3", "G4")}
+            prior = bonus["G4"] - bonus["G3"]
             pair = sum(float(post[names.index(g)]) for g in ("G3", "G4") if g in names)
             best, p = self.clf.join_or_screw(np.asarray(frames), prior)
             conf = pair * p
