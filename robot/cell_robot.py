@@ -1,10 +1,13 @@
 """The robot side of the assembly cell: fetches run on the controller and the simulated arm.
 
-`CellRobot.tick(now_ns)` is one control period: the speed scale from speed
+`CellRobot.tick(now_ns)` is one control period: the speed limit from speed
 and separation monitoring (the perceived hands against the arm), one step of
-the current fetch path (or the wait pose), IK + Ruckig, PyBullet. Trays for
-the two handover slots stand on the table; the feeder hands out a new part
-for every fetch. Every tick is recorded for the limit check and the Gantt chart.
+the current fetch path (or the wait pose), IK + Ruckig (velocity follower),
+PyBullet. Trays for the two handover slots stand on the table; the feeder
+hands out a new part on its shelf for every fetch. A part fetched while its
+slot still holds the part before waits, lifted above its feeder, until the
+slot is free (the tray's part gone and, if `slot_free` is given, the cell
+agreeing). Every tick is recorded for the limit check and the Gantt chart.
 """
 
 from __future__ import annotations
