@@ -32,7 +32,9 @@ Unusual events, each with its reaction (all logged, counted, published):
 - operator_paused (no step change for `pause_s`): the timing model stops
   predicting (only the next take is prepared);
 - grip_lost (a dropped part): the fetch is started again from the feeder;
-- hand_in_path: handled by speed and separation monitoring (slow, stop).
+- hand_in_path: handled by speed and separation monitoring (slow, stop);
+- lost_place (the operator waits, every tray empty, and the recogniser's step
+  is more than two takes off): the next take's part is fetched anyway.
 """
 
 from __future__ import annotations
@@ -237,6 +239,14 @@ class AssemblyCell:
             pos = self.cycle * n + self.step
             near = [(c, k, t) for c, k, t in takes if (c * n + k) - pos <= 2
                     and self.placed[TAKES[k][1]] is None]
+            if not near and self.tray_sensor is not None and \
+                    not any(self.tray_sensor(s) for s in self.placed):
+                # every tray empty and the operator waiting: it can only be waiting for a
+                # part, however far the recogniser has lost its place in the task
+                near = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None][:1]
+                if near:
+                    self._event("lost_place", f"trays empty, operator waiting: fetching "
+                                              f"step {near[0][1]} of cycle {near[0][0]}")
             if near:
                 c, k, _ = near[0]
                 comp, slot = TAKES[k]

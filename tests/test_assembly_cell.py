@@ -245,3 +245,20 @@ def test_staged_parts_are_not_fetched_again():
     _step(cell, 0.0, 0)
     job = cell.decide(0.0, robot_busy=False)
     assert job is None or (job.step, job.cycle) not in ((0, 0), (1, 0))
+
+
+def test_an_operator_waiting_at_empty_trays_gets_a_part_when_the_recogniser_is_lost():
+    """The recogniser stuck four steps behind (it missed a take): with every tray empty
+    and the operator idle, the cell fetches the next part anyway, whatever the policy."""
+    for policy in ("reactive", "anticipative"):
+        cell = AssemblyCell(CellConfig(policy=policy))
+        cell.tray_sensor = lambda slot: False
+        cell.done_jobs |= {(0, 0), (0, 1), (0, 4)}  # every part of cycle 0 fetched
+        _step(cell, 0.0, 4)  # the recogniser thinks c3's take is next
+        job = None
+        for t in np.arange(0.0, 4.0, 0.1):  # the operator stands still
+            cell.on_hand(_hand(t), t)
+            job = job or cell.decide(t, robot_busy=False)
+        assert job == Job("c1", "right", 0, 1), policy
+        # the reactive cell needs the fallback; the anticipative one fetches it anyway
+        assert cell.log.counts["lost_place"] == (policy == "reactive")
