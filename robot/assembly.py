@@ -178,8 +178,10 @@ class AssemblyCell:
         f = self._fetch_durations[-3:]
         return float(sum(f) / len(f)) if f else self.config.fetch_s
 
-    def upcoming_takes(self) -> list[tuple[int, int, float]]:
-        """The next takes: (cycle, step, seconds until the operator reaches for it)."""
+    def upcoming_takes(self, horizon: int | None = None) -> list[tuple[int, int, float]]:
+        """The next takes (`horizon` of them, default the config's): (cycle, step, seconds
+        until the operator reaches for it)."""
+        horizon = horizon or self.config.horizon
         n = len(self.task)
         out = []
         t = 0.0
@@ -188,7 +190,7 @@ class AssemblyCell:
         d = self.step_duration(self.task[k])
         elapsed = self._now - self._step_since
         first = True
-        while len(out) < self.config.horizon:
+        while len(out) < horizon:
             if k in TAKES:
                 out.append((c, k, t))
             if first:
@@ -226,6 +228,13 @@ class AssemblyCell:
         if robot_busy or away:
             return None
         takes = [(c, k, t) for c, k, t in self.upcoming_takes() if (c, k) not in self.done_jobs]
+        trays_empty = self.tray_sensor is not None and \
+            not any(self.tray_sensor(slot) for slot in self.placed)
+        if not takes and trays_empty and idle_s > cfg.wait_s and not self.active:
+            # the recogniser thinks every part the operator needs was delivered, yet the
+            # trays are empty and the operator waits: look further ahead (lost_place below)
+            takes = [(c, k, t) for c, k, t in self.upcoming_takes(2 * cfg.horizon)
+                     if (c, k) not in self.done_jobs]
         if paused:
             takes = takes[:1]
         if not takes:
@@ -239,8 +248,7 @@ class AssemblyCell:
             pos = self.cycle * n + self.step
             near = [(c, k, t) for c, k, t in takes if (c * n + k) - pos <= 2
                     and self.placed[TAKES[k][1]] is None]
-            if not near and self.tray_sensor is not None and \
-                    not any(self.tray_sensor(s) for s in self.placed):
+            if not near and trays_empty:
                 # every tray empty and the operator waiting: it can only be waiting for a
                 # part, however far the recogniser has lost its place in the task
                 near = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None][:1]

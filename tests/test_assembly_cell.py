@@ -262,3 +262,18 @@ def test_an_operator_waiting_at_empty_trays_gets_a_part_when_the_recogniser_is_l
         assert job == Job("c1", "right", 0, 1), policy
         # the reactive cell needs the fallback; the anticipative one fetches it anyway
         assert cell.log.counts["lost_place"] == (policy == "reactive")
+
+
+def test_lost_recogniser_with_every_planned_part_fetched_still_gets_the_operator_a_part():
+    """The recogniser a cycle behind: the three takes it plans ahead were all fetched (and
+    taken), the trays are empty, the operator waits: the cell looks further ahead."""
+    cell = AssemblyCell(CellConfig(policy="reactive"))
+    cell.tray_sensor = lambda slot: False
+    cell.done_jobs |= {(0, 1), (0, 4), (1, 0)}
+    _step(cell, 0.0, 0)
+    _step(cell, 0.5, 1)  # the recogniser at cycle 0, step 1
+    job = None
+    for t in np.arange(0.5, 4.0, 0.1):
+        cell.on_hand(_hand(t), t)
+        job = job or cell.decide(t, robot_busy=False)
+    assert job == Job("c2", "left", 1, 1)
