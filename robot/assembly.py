@@ -208,9 +208,11 @@ class AssemblyCell:
         """The fetch to start now, if any (None while the robot is busy)."""
         cfg = self.config
         self._now = now_s
-        if self.tray_sensor is not None:
+        on_tray = {slot: self.tray_sensor(slot) for slot in self.placed} \
+            if self.tray_sensor is not None else None
+        if on_tray is not None:
             for slot, placed in self.placed.items():
-                if placed is not None and not self.tray_sensor(slot):
+                if placed is not None and not on_tray[slot]:
                     self.placed[slot] = None  # taken (usually before its step is recognised)
                     self.log.counts["taken_by_tray_sensor"] += 1
         away = self._last_hand is None or now_s - self._last_hand > cfg.away_s
@@ -227,9 +229,9 @@ class AssemblyCell:
         self._paused = paused
         if robot_busy or away:
             return None
-        takes = [(c, k, t) for c, k, t in self.upcoming_takes() if (c, k) not in self.done_jobs]
-        trays_empty = self.tray_sensor is not None and \
-            not any(self.tray_sensor(slot) for slot in self.placed)
+        upcoming = self.upcoming_takes()
+        takes = [(c, k, t) for c, k, t in upcoming if (c, k) not in self.done_jobs]
+        trays_empty = on_tray is not None and not any(on_tray.values())
         if not takes and trays_empty and idle_s > cfg.wait_s and not self.active:
             # the recogniser thinks every part the operator needs was delivered, yet the
             # trays are empty and the operator waits: look further ahead (lost_place below)
@@ -264,7 +266,7 @@ class AssemblyCell:
         if not waiting:
             free = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None]
             if cfg.policy == "anticipative" and takes and (not free or free[0] != takes[0]) \
-                    and self._pick_ahead_first(takes, free):
+                    and self._pick_ahead_first(takes, free, upcoming):
                 free = [takes[0]]
             if not free:
                 return None  # every slot still holds the part of an earlier take
@@ -294,7 +296,7 @@ class AssemblyCell:
         self._set_state("fetching", f"{comp} for step {k} of cycle {c} ({cfg.policy})")
         return job
 
-    def _pick_ahead_first(self, takes: list, free: list) -> bool:
+    def _pick_ahead_first(self, takes: list, free: list, upcoming: list) -> bool:
         """The next take's slot still holds the part of the take before: fetch its part now
         anyway (the robot picks it and holds it at the feeder until the slot is free), or
         first the other claw's part? Picked ahead only when that makes the parts less late
@@ -305,7 +307,7 @@ class AssemblyCell:
         slot = TAKES[k0][1]
         # the slot frees once the operator has taken the part in it: the take before in the
         # same slot (under way now when it is not among the upcoming ones)
-        before = [t for _c, k, t in self.upcoming_takes() if TAKES[k][1] == slot and t < t0]
+        before = [t for _c, k, t in upcoming if TAKES[k][1] == slot and t < t0]
         t_free = (before[-1] if before else 0.0) + 0.5 * self.step_duration(self.task[k0])
         need0 = t0 - margin
         if not free:

@@ -119,17 +119,17 @@ def fetch_path(geo: HandoverGeometry, component: str, slot: str, start: np.ndarr
     wait = np.array(geo.wait)
     o, c = GRIP_OPEN, GRIP_CLOSED
 
-    def move(name, a, b_, finger, check_grip=False, needs_slot=False):
+    def move(name, a, b_, finger, check_grip=False, needs_slot=False, min_s=0.0):
         dq = joint_delta(b_) if joint_delta is not None else None
-        return Segment(name, a, b_, tm.move_s(a, b_, dq), finger, check_grip, needs_slot)
+        return Segment(name, a, b_, max(min_s, tm.move_s(a, b_, dq)), finger, check_grip,
+                       needs_slot)
 
     return [
         move("to_feeder", start, above_grasp, o),
         move("to_feeder", above_grasp, near, o),
         # the last centimetres slowly, then a settle: a TCP still lagging a few mm sideways
         # puts a finger on the part instead of beside it
-        Segment("to_feeder", near, grasp, max(0.35, tm.move_s(near, grasp,
-                                                             joint_delta and joint_delta(grasp))), o),
+        move("to_feeder", near, grasp, o, min_s=0.35),
         Segment("to_feeder", grasp, grasp, 0.1, o),
         Segment("grip", grasp, grasp, 0.35, c),
         move("carry", grasp, above_grasp, c, check_grip=True),

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from bridge.geometry import polyline_distance
 from bridge.messages import HandState
 from robot.model import ArmModel
 
@@ -44,15 +45,6 @@ class ProximityConfig:
             raise ValueError(f"slow_m ({self.slow_m}) must be larger than stop_m ({self.stop_m})")
         if self.v_full_mps is not None and not self.v_full_mps > 0:
             raise ValueError(f"v_full_mps must be positive or None, got {self.v_full_mps}")
-
-
-def _segments_distance(p: np.ndarray, pts: np.ndarray) -> float:
-    """Distance from p to the polyline through pts (the arm's axis between the points)."""
-    a, b = pts[:-1], pts[1:]
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
-                0.0, 1.0)
-    return float(np.min(np.linalg.norm(a + t[:, None] * ab - p, axis=1)))
 
 
 class ProximityMonitor:
@@ -91,7 +83,7 @@ class ProximityMonitor:
             self.min_distance_m = np.inf
             return 1.0
         pts = self.arm_points(q)
-        d = min(_segments_distance(h, pts) for h in fresh) - cfg.arm_radius_m
+        d = min(polyline_distance(h, pts) for h in fresh) - cfg.arm_radius_m
         self.min_distance_m = d
         ramp = float(np.clip((d - cfg.stop_m) / (cfg.slow_m - cfg.stop_m), 0.0, 1.0))
         if cfg.v_full_mps is None or ramp <= 0.0:

@@ -23,10 +23,9 @@ reference. The correction is capped at sqrt(a_max |error|), the speed that
 half the acceleration limit brakes away within the error: a reference that
 jumps (a new path started from a moving arm) is caught with a small
 overshoot (7 % of a 0.3 rad jump), where a linear law at 20 1/s rang for
-seconds at 6 cm. The jerk limit
-delays the loop: with the reference's acceleration fed in too, or with a
-gain from 15 1/s on, it falls into a limit cycle (+-3.6 deg on a 0.16 m/s
-circle); 5 1/s keeps a margin of three.
+seconds at 6 cm. The jerk limit delays the loop: with the reference's
+acceleration fed in too, or with a gain from 15 1/s on, it falls into a
+limit cycle (+-3.6 deg on a 0.16 m/s circle); 5 1/s keeps a margin of three.
 """
 
 from __future__ import annotations

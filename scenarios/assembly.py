@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bridge.geometry import polyline_distance
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState, decode, encode
 from perception.assembly_depth import HEADING, TopView
 from perception.assembly_node import AssemblyPerception
@@ -125,12 +126,6 @@ def _arm_capsules(points: np.ndarray) -> list[Capsule]:
     return [Capsule(points[i], points[i + 1], ARM_RADIUS_M, 0.5) for i in range(len(points) - 1)]
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    t = np.clip((p - a) @ ab / max(ab @ ab, 1e-12), 0.0, 1.0)
-    return float(np.linalg.norm(p - (a + t * ab)))
-
-
 def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
     """One policy over `config.cycles` cycles; `clf` is the assembly classifier.
 
@@ -220,8 +215,7 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
                 # contact check on the true hands (not the perceived ones)
                 for side in ("left", "right"):
                     c = truth[side].centre
-                    d = min(_segment_distance(c, arm_pts[i], arm_pts[i + 1])
-                            for i in range(len(arm_pts) - 1))
+                    d = polyline_distance(c, arm_pts)
                     if d - ARM_RADIUS_M - HAND_RADIUS_M < min_true:
                         min_true = d - ARM_RADIUS_M - HAND_RADIUS_M
                         min_true_at = (round(t, 2), side, robot.phase)
