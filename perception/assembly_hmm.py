@@ -4,9 +4,12 @@ Each frame's 36-number feature (two head->hand routes, 6 points each) is
 quantised by k-means (K = 20) into a symbol; one CategoricalHMM per gesture
 (hmmlearn) scores a window of symbols; the best gesture wins unless its
 log-likelihood per frame is below the rejection threshold (then "none"),
-set from the training performances. A join and a screw are then told apart
-by how far the hands travel for how far they go (`perception.join_screw`),
-which the symbols lose.
+set from the training performances, or unless it explains the window hardly
+better than the no-gesture model does: a half-made or aborted move scores
+about alike under every model, a real gesture far better under its own
+(`none_margin_per_frame`, also set from training). A join and a screw are
+then told apart by how far the hands travel for how far they go
+(`perception.join_screw`), which the symbols lose.
 """
 
 from __future__ import annotations
@@ -20,8 +23,8 @@ from sklearn.cluster import KMeans
 from perception.assembly_motion import GESTURES
 from perception.join_screw import JoinScrew
 
-FEATURE_VERSION = 3  # 2: top-view depth routes in the operator's frame / head height;
-# 3: + the join/screw separator
+FEATURE_VERSION = 4  # 2: top-view depth routes in the operator's frame / head height;
+# 3: + the join/screw separator; 4: + the margin over the no-gesture model
 
 
 class AssemblyClassifier:
@@ -53,11 +56,18 @@ class AssemblyClassifier:
                 warnings.simplefilter("ignore")
                 m.fit(np.concatenate(seqs)[:, None], [len(s) for s in seqs])
             self.hmms[g] = m
+        margins = []
         for lab, f in performances:
             if lab in GESTURES:
-                scores.append(self._score(self.km.predict(f))[lab])
+                s = self._score(self.km.predict(f))
+                scores.append(s[lab])
+                if "none" in s:
+                    margins.append(s[lab] - s["none"])
         # reject a window scoring below every training performance's own model, with margin
         self.reject_per_frame = float(np.percentile(scores, 1)) - 0.5
+        # and one its best gesture explains less than a quarter as much better than "none"
+        # per frame as the training gestures' 1st percentile did (no "none" data: no test)
+        self.none_margin_per_frame = 0.25 * float(np.percentile(margins, 1)) if margins else None
         labels = {lab for lab, _ in performances}
         self.join_screw = JoinScrew().fit(performances) if {"G3", "G4"} <= labels else None
         return self
@@ -69,6 +79,14 @@ class AssemblyClassifier:
         lo = np.log(max(p, 1e-9) / max(1 - p, 1e-9)) + prior_log_odds
         p = float(1.0 / (1.0 + np.exp(-lo)))
         return ("G4", p) if p >= 0.5 else ("G3", 1.0 - p)
+
+    def is_gesture(self, label: str, scores: dict[str, float]) -> bool:
+        """Whether a window its per-frame log-likelihoods `scores` give to gesture `label` is
+        that gesture at all: above the rejection threshold, and far enough above "none"."""
+        if scores[label] < self.reject_per_frame:
+            return False
+        margin = getattr(self, "none_margin_per_frame", None)
+        return margin is None or "none" not in scores or scores[label] - scores["none"] >= margin
 
     def _score(self, symbols: np.ndarray) -> dict[str, float]:
         out = {}
@@ -83,7 +101,7 @@ class AssemblyClassifier:
         """The gesture of a window of frames (or "none"), with per-frame log-likelihoods."""
         s = self._score(self.km.predict(features))
         best = max(s, key=s.get)
-        if s[best] < self.reject_per_frame:
+        if best == "none" or not self.is_gesture(best, s):
             return "none", s
         if best in ("G3", "G4") and getattr(self, "join_screw", None) is not None:
             best, _ = self.join_or_screw(features)

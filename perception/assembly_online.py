@@ -10,7 +10,9 @@ away from it. `AssemblyRecognizer.update(feature)`, once per top-view frame:
    and end near the work pose), is scored by every gesture's HMM (the seed's
    k-means symbols + discrete HMMs) and the "none" model; the task prior
    favours the expected step by `expected_bonus` nats; below the classifier's
-   rejection threshold per frame, or won by "none", the motion was no gesture;
+   rejection threshold per frame, hardly better explained than by "none" (a
+   half-made move: `AssemblyClassifier.is_gesture`), or won by "none", the
+   motion was no gesture;
    a window won by the join or the screw gets a second look at how far the
    hands travel (`perception.join_screw`);
 3. while the gesture is under way the same scoring of the window so far gives
@@ -74,7 +76,10 @@ class AssemblyRecognizer:
         self._moving, self._above, self._below = False, 0, 0
         self.last = StepEstimate("none", 0, 0, 1.0, 0.0, False)
 
-    def _scores(self, frames: list[np.ndarray]) -> tuple[str, float, dict[str, float]]:
+    def _scores(self, frames: list[np.ndarray],
+                final: bool = False) -> tuple[str, float, dict[str, float]]:
+        """(gesture, confidence, per-frame log-likelihoods) of a window; `final`: the whole
+        gesture (its start looks like rest, so only a whole one must beat "none" clearly)."""
         s = self.clf._score(self.clf.km.predict(np.asarray(frames)))
         names = list(s)
         n = len(frames)
@@ -84,7 +89,8 @@ class AssemblyRecognizer:
         post /= post.sum()
         i = int(np.argmax(ll))
         best, conf = names[i], float(post[i])
-        if best != "none" and s[best] < self.clf.reject_per_frame:
+        if best != "none" and (s[best] < self.clf.reject_per_frame or
+                               (final and not self.clf.is_gesture(best, s))):
             best = "none"
         elif best in ("G3", "G4") and getattr(self.clf, "join_screw", None) is not None:
             # the symbols confuse a join with a screwing: a second look, the task's order as
@@ -117,7 +123,7 @@ class AssemblyRecognizer:
             self._seg.append(f)
             self._below = self._below + 1 if d < self.off else 0
             if self._below >= self.pad:  # the gesture is over: classify all of it
-                label, conf, _ = self._scores(self._seg)
+                label, conf, _ = self._scores(self._seg, final=True)
                 if label not in ("none", self.task[self.step]) and conf < self.deviate_conf:
                     event = "uncertain"  # not sure enough to leave the task's order
                 else:

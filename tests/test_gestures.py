@@ -171,3 +171,35 @@ def test_join_and_screw_are_told_apart_on_operators_never_seen():
     assert right / len(test) >= 0.95
     with pytest.raises(ValueError, match="G3 and G4"):
         JoinScrew().fit([p for p in train if p[0] != "G4"])
+
+
+
+def test_a_half_made_move_is_no_gesture_even_where_the_task_expects_one(assembly_model):
+    """The operator, about to join (G3, step 2), makes half a move toward the box, seen by
+    the rendered top view; the recogniser must not take it for the join the task expects
+    (nor for any step) and must take the real join after it. Truth: the script; the
+    operators are not among the model's training operators."""
+    from perception.assembly_depth import OperatorStyle, TopView, TopViewFeatures, rest_angles
+    from perception.assembly_motion import gesture_angles
+    from perception.assembly_online import AssemblyRecognizer
+    from perception.human import Operator
+
+    view = TopView()
+    for o in (200, 201):
+        style = OperatorStyle.random(o, view.operator_x)
+        op, feats = Operator(style.body), TopViewFeatures(view, seed=o)
+        rng = np.random.default_rng(o)
+        rec, events = AssemblyRecognizer(assembly_model), []
+        for g, amp in (("G1", style.amp), ("G2", style.amp), ("G5", 0.5), ("G3", style.amp),
+                       (None, 0.0)):
+            left, right = rest_angles(int(view.fps * rng.uniform(0.5, 1.0)), rng)
+            if g is not None:
+                ql, qr = gesture_angles(g, rng, style.speed, amp, fps=view.fps)
+                left, right = np.vstack([left, ql]), np.vstack([right, qr])
+            for a, b in zip(left, right):
+                e = rec.update(feats.frame(op, style.pose(a, b))[0])
+                if e.event:
+                    events.append((e.event, e.gesture, e.step_index))
+        assert [e for e in events if e[0] != "rejected"] == [
+            ("step_done", "G1", 1), ("step_done", "G2", 2), ("step_done", "G3", 3)], (o, events)
+        assert ("rejected", "none", 2) in events, (o, events)  # seen as a motion, no gesture
