@@ -61,7 +61,12 @@ class AssemblyOperator:
         self.styles = [OperatorStyle.random(o, view.operator_x) for o in operators]
         self.cycles = cycles
         self.deviations = deviations  # cycle -> deviations in it
+        # the script's draws (rests, gesture speeds and shapes) come from `rng` alone, so both
+        # policies see the same operator; how long it waits, and when it reaches into the
+        # robot's path, depend on the robot: their frames draw from their own generators
         self.rng = np.random.default_rng(seed)
+        self._idle_rng = np.random.default_rng([seed, 1])
+        self._reach_rng = np.random.default_rng([seed, 2])
         self.run = OperatorRun()
         self._queue: list[tuple[np.ndarray, np.ndarray]] = []
         self._cur: Activity | None = None
@@ -129,7 +134,7 @@ class AssemblyOperator:
         if not self._queue:
             self._next_activity(t, slot_has_part, robot_busy)
         if self.done:
-            return self._pose(*rest_angles(1, self.rng))
+            return self._pose(*rest_angles(1, self._idle_rng))
         if self._cur.kind == "away":
             self._queue.pop(0)
             return None
@@ -146,7 +151,7 @@ class AssemblyOperator:
         rng, fps = self.rng, self.fps
         if self._reach_pending and robot_busy and self._cur is not None and self._cur.kind == "rest":
             self._reach_pending = False
-            reach = gesture_angles("G1", rng, self.style.speed, 1.25, fps=fps)
+            reach = gesture_angles("G1", self._reach_rng, self.style.speed, 1.25, fps=fps)
             self._start("reach", self._frames(reach), self.step, t, "hand_in_path")
             return
         if self._cur is not None and self._cur.kind not in ("rest", "wait"):
@@ -161,6 +166,8 @@ class AssemblyOperator:
                     self.done = True
                     return
                 self._plan_steps()
+            if self._cur.kind == "reach":  # its rest too: the script's draws stay aligned
+                rng = self._reach_rng
             n = int(fps * rng.uniform(0.4, 1.0))
             self._start("rest", self._frames(rest_angles(n, rng)), self._items[0][1], t)
             return
@@ -169,7 +176,7 @@ class AssemblyOperator:
         if kind == "gesture" and g in ("G1", "G2") and not dev and not slot_has_part[TAKES[k][1]]:
             if self._cur is None or self._cur.kind != "wait":
                 self._start("wait", [], k, t)
-            self._queue = self._frames(rest_angles(1, rng))
+            self._queue = self._frames(rest_angles(1, self._idle_rng))
             return
         self._items.pop(0)
         if kind == "skip":  # mark it, then go straight on to the next item
