@@ -136,7 +136,13 @@ def compare(metrics: dict) -> dict:
     steady = [1.0 - x / y for x, y in zip(a["cycle_time_s"]["per_cycle"][1:],
                                           r["cycle_time_s"]["per_cycle"][1:])]
     ca, cr = a["clean_cycles"]["cycle_time_s"], r["clean_cycles"]["cycle_time_s"]
+    # the operator's own work (the cycle less its waits for parts) bounds every policy: a
+    # robot that never kept the operator waiting could not be shorter than this
+    work = np.array(r["cycle_time_s"]["per_cycle"]) - np.array(r["operator_idle_s"]["per_cycle"])
+    bound = 1.0 - float(work.mean()) / r["cycle_time_s"]["mean"]
     return {"cycle_time_reduction": round(gain, 3),
+            "cycle_time_reduction_bound": round(bound, 3),
+            "operator_work_s": round(float(work.mean()), 3),
             "clean_cycle_time_reduction": round(1.0 - ca / cr, 3) if ca and cr else None,
             "cycle_time_reduction_after_first_cycle": round(float(np.mean(steady)), 3) if steady
             else None}
@@ -212,6 +218,10 @@ def write_report(out: Path, metrics: dict, cmp: dict, command: str) -> None:
                          "the first cycle)"
                          if cmp.get("cycle_time_reduction_after_first_cycle") is not None else "")
                       + "."]
+        if cmp.get("cycle_time_reduction_bound") is not None:
+            lines += ["", f"The most any robot could gain here: "
+                          f"{100 * cmp['cycle_time_reduction_bound']:.1f} % (the operator's own "
+                          f"work, {cmp['operator_work_s']:.1f} s per cycle, with no wait for a part)."]
         if cmp.get("clean_cycle_time_reduction") is not None:
             lines += ["", f"On the clean cycles: {100 * cmp['clean_cycle_time_reduction']:.1f} % shorter."]
     lines += ["", "![Gantt chart](gantt.png)", "", "## Unusual events", "",

@@ -74,8 +74,10 @@ def test_the_dropped_part_is_fetched_again(runs):
 
 def test_anticipation_shortens_the_cycle_on_the_same_operator():
     """The robot side alone (the operator's own time line as AssemblyStep): one clean cycle;
-    the anticipative robot has the third part ready while the reactive one waits to be asked."""
-    from scenarios.assembly_report import run_metrics
+    the anticipative robot has the third part ready while the reactive one waits to be asked.
+    Both meet the same operator: its own work (the cycle less its waits) is the same, and
+    no policy can beat the bound that work sets."""
+    from scenarios.assembly_report import compare, run_metrics
 
     m = {p: run_metrics(run(AssemblyConfig(cycles=1, policy=p, deviations=False,
                                            perception="truth"), None))
@@ -85,3 +87,7 @@ def test_anticipation_shortens_the_cycle_on_the_same_operator():
     assert a["operator_idle_s"]["mean"] < r["operator_idle_s"]["mean"] - 1.0
     assert a["cycle_time_s"]["mean"] < r["cycle_time_s"]["mean"] - 1.0
     assert sum(a["limit_violations"].values()) == 0 and a["min_hand_robot_distance_m"] > 0
+    work = {p: v["cycle_time_s"]["mean"] - v["operator_idle_s"]["mean"] for p, v in m.items()}
+    assert work["anticipative"] == pytest.approx(work["reactive"], abs=0.3), work
+    cmp = compare(m)
+    assert 0 < cmp["cycle_time_reduction"] <= cmp["cycle_time_reduction_bound"] + 0.01, cmp
