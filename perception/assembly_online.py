@@ -22,7 +22,11 @@ away from it. `AssemblyRecognizer.update(feature)`, once per top-view frame:
    ("skipped": both are done), the one before it is a repeat ("repeated"),
    any other is "out_of_order"; the step index then stays. Leaving the task's
    order needs a posterior of `deviate_conf`; below it the gesture is reported
-   "uncertain" and the step stays.
+   "uncertain" and the step stays, except that right after a motion at this
+   step was rejected or uncertain (the expected gesture may have been it, seen
+   badly, e.g. behind the robot's arm), the next step's gesture is taken as
+   it stands: both steps are done ("skipped"), and the tracker keeps its place
+   instead of waiting for a gesture the operator has already made.
 """
 
 from __future__ import annotations
@@ -74,6 +78,7 @@ class AssemblyRecognizer:
         self._buf: deque[np.ndarray] = deque(maxlen=self.pad + 1)  # frames before an onset
         self._seg: list[np.ndarray] = []
         self._moving, self._above, self._below = False, 0, 0
+        self._missed = False  # a motion at this step was rejected or uncertain
         self.last = StepEstimate("none", 0, 0, 1.0, 0.0, False)
 
     def _scores(self, frames: list[np.ndarray],
@@ -124,10 +129,16 @@ class AssemblyRecognizer:
             self._below = self._below + 1 if d < self.off else 0
             if self._below >= self.pad:  # the gesture is over: classify all of it
                 label, conf, _ = self._scores(self._seg, final=True)
-                if label not in ("none", self.task[self.step]) and conf < self.deviate_conf:
+                after_miss = self._missed and label == self.task[(self.step + 1) % len(self.task)]
+                if label not in ("none", self.task[self.step]) and conf < self.deviate_conf \
+                        and not after_miss:
                     event = "uncertain"  # not sure enough to leave the task's order
                 else:
                     event = self._advance(label)
+                if event in ("rejected", "uncertain"):
+                    self._missed = True
+                elif event in ("step_done", "skipped"):
+                    self._missed = False
                 gesture = label
                 self._moving, self._above = False, 0
                 self._buf.clear()

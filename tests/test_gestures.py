@@ -203,3 +203,48 @@ def test_a_half_made_move_is_no_gesture_even_where_the_task_expects_one(assembly
         assert [e for e in events if e[0] != "rejected"] == [
             ("step_done", "G1", 1), ("step_done", "G2", 2), ("step_done", "G3", 3)], (o, events)
         assert ("rejected", "none", 2) in events, (o, events)  # seen as a motion, no gesture
+
+
+class _ScriptedScorer:
+    """Stands in for the HMMs: each whole motion gets the next (label, confidence)."""
+
+    rest_ends = np.zeros(6)
+    mean_frames: dict = {}
+    reject_per_frame = -np.inf
+
+    def __init__(self, script):
+        self.script = list(script)
+
+
+def _track(script):
+    """Feed one motion per scripted (label, confidence) through AssemblyRecognizer's
+    segmentation (hands 0.3 m off rest for 10 frames); returns the events."""
+    from perception.assembly_online import _ENDS, AssemblyRecognizer
+
+    clf = _ScriptedScorer(script)
+    rec = AssemblyRecognizer(clf)
+    rec._scores = lambda frames, final=False: (  # noqa: E731 - the classifier's verdicts
+        clf.script.pop(0) + ({},) if final else ("none", 1.0, {}))
+    events = []
+    for _ in range(len(script)):
+        for k in range(30):
+            f = np.zeros(36)
+            f[_ENDS] = 0.3 if 5 <= k < 15 else 0.0
+            e = rec.update(f)
+            if e.event:
+                events.append((e.event, e.gesture, e.step_index))
+    return events
+
+
+def test_after_a_missed_motion_the_next_steps_gesture_keeps_the_tracker_in_place():
+    """The join (G3, step 2) is seen so badly it is rejected; the screw that follows is
+    recognised at only 0.7. Without the miss that screw would be too unsure to leave the
+    task's order (a skip needs 0.9); after it, it means the join was made: the tracker
+    moves on to the step after the screw instead of waiting for a join already done."""
+    ev = _track([("G1", 1.0), ("G2", 1.0), ("none", 0.9), ("G4", 0.7), ("G1", 1.0)])
+    assert ev == [("step_done", "G1", 1), ("step_done", "G2", 2), ("rejected", "none", 2),
+                  ("skipped", "G4", 4), ("step_done", "G1", 5)]
+    # with no miss before it, the same unsure screw leaves the step where it is
+    ev = _track([("G1", 1.0), ("G2", 1.0), ("G4", 0.7), ("G3", 1.0)])
+    assert ev == [("step_done", "G1", 1), ("step_done", "G2", 2), ("uncertain", "G4", 2),
+                  ("step_done", "G3", 3)]
