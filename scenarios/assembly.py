@@ -30,6 +30,9 @@ from scenarios.assembly_operator import DEVIATIONS, AssemblyOperator
 ARM_RADIUS_M = 0.065
 HAND_RADIUS_M = 0.05
 SLOT_CLEAR_M = 0.20  # [m] the operator takes a part when the TCP is this far from its tray
+# [s] the run goes on this long after the operator's last gesture, at rest, so the recogniser
+# sees that gesture end (the step-accuracy tolerance; `eval gestures` streams end alike)
+TAIL_S = 1.5
 
 
 @dataclass
@@ -176,7 +179,8 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
         k = 0
         timed_out = False
         last_cycle_t = 0.0
-        while not operator.done:
+        end_t = None  # the operator's last gesture done + TAIL_S
+        while end_t is None or k * dt < end_t:
             now_ns = k * round(dt * 1e9)
             t = k * dt
             if k % frame_every == 0:
@@ -248,6 +252,8 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
                 cell.job_failed(done_job, t, "grip_lost")
                 refetches += 1
             k += 1
+            if end_t is None and operator.done:
+                end_t = k * dt + TAIL_S
         if phases:
             phases[-1] = (phases[-1][0], k * dt, phases[-1][2])
         rec = robot.rec
