@@ -131,9 +131,9 @@ class AssemblyOperator:
     def next_pose(self, t: float, slot_has_part: dict[str, bool], robot_busy: bool) -> BodyPose | None:
         """The body pose of the next frame (None: out of the camera's view)."""
         self.take_now = None
-        if not self._queue:
+        if not self.done and not self._queue:
             self._next_activity(t, slot_has_part, robot_busy)
-        if self.done:
+        if self.done:  # at rest, for as long as the caller goes on
             return self._pose(*rest_angles(1, self._idle_rng))
         if self._cur.kind == "away":
             self._queue.pop(0)

@@ -42,3 +42,11 @@ def test_the_operators_own_work_does_not_depend_on_the_robot():
     assert waited(slow) > waited(fast) + 5.0  # the slow robot did make the operator wait
     assert any(a.kind == "reach" for a in slow.run.activities)
     assert script(fast) == script(slow)
+
+
+def test_once_done_the_operator_rests_and_ends_no_more_cycles():
+    op = _drive(refill_frames=3, cycles=1)
+    ends = list(op.run.cycle_ends)
+    for i in range(30):  # the scenario runs on a little after the last gesture
+        assert op.next_pose(100.0 + i / op.fps, {"left": True, "right": True}, False) is not None
+    assert op.run.cycle_ends == ends and len(ends) == 1
