@@ -54,9 +54,11 @@ def test_the_tcp_goes_over_the_pointed_spot_and_hello_sends_it_home(session):
 
 @pytest.mark.serial
 def test_a_short_realtime_run_with_separate_processes_reports_latency(tmp_path):
+    # 10 s: on a slow 2-core machine the perception process's start-up (imports, models)
+    # took most of a 5 s run, and the palm clutch had not engaged before it ended
     env = {**os.environ, "PYTHONPATH": ROOT}
     r = subprocess.run([sys.executable, "-m", "scenarios.cli", "teleop", "--realtime",
-                        "--duration", "5", "--out", str(tmp_path)], cwd=ROOT, env=env,
+                        "--duration", "10", "--out", str(tmp_path)], cwd=ROOT, env=env,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     import json
