@@ -94,8 +94,9 @@ class AssemblyRecognizer:
         post /= post.sum()
         i = int(np.argmax(ll))
         best, conf = names[i], float(post[i])
-        if best != "none" and (s[best] < self.clf.reject_per_frame or
-                               (final and not self.clf.is_gesture(best, s))):
+        no_gesture = (not self.clf.is_gesture(best, s)) if final else \
+            s[best] < self.clf.reject_per_frame
+        if best != "none" and no_gesture:
             best = "none"
         elif best in ("G3", "G4") and getattr(self.clf, "join_screw", None) is not None:
             # the symbols confuse a join with a screwing: a second look, the task's order as

@@ -173,7 +173,6 @@ def test_join_and_screw_are_told_apart_on_operators_never_seen():
         JoinScrew().fit([p for p in train if p[0] != "G4"])
 
 
-
 def test_a_half_made_move_is_no_gesture_even_where_the_task_expects_one(assembly_model):
     """The operator, about to join (G3, step 2), makes half a move toward the box, seen by
     the rendered top view; the recogniser must not take it for the join the task expects
