@@ -61,13 +61,15 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     procs = [first]
     try:
         with ControllerNode(cfg, transport=transport, world=world) as node:
+            # the clock starts with perception's frames: it says so once this node has
+            # subscribed, after its own start-up (imports, models), which takes seconds
+            first.stdout.readline()  # "perception publishing"
             stop = threading.Event()
             th = threading.Thread(target=node.run_realtime, args=(duration_s + 1.0, stop))
             t0 = time.monotonic()
             th.start()
             killed_at = None
             if duration_s > down0:
-                first.stdout.readline()  # "perception publishing"
                 while time.monotonic() - t0 < down0 and first.poll() is None:
                     time.sleep(0.01)
                 first.send_signal(signal.SIGKILL)
