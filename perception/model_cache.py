@@ -6,8 +6,10 @@ per model format, so an upgrade retrains instead of loading an old pickle.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from perception.datasets import tracked_crops
@@ -22,23 +24,34 @@ def cache_dir() -> Path:
 def default_posture_model(operators: int = 8, frames: int = 30) -> PostureClassifier:
     """Load the cached default `shape_svm` model, or train and cache it (~10 s)."""
     path = cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}.joblib"
-    if path.is_file():
+    clf = _cached_posture(path)
+    if clf is not None:
+        return clf
+    with _lock(path):
+        clf = _cached_posture(path)  # trained while we waited for the lock
+        if clf is not None:
+            return clf
+        print(f"training the default posture model on synthetic crops -> {path}", file=sys.stderr)
+        crops = []
+        for res in ("224x171", "320x240"):
+            crops += list(tracked_crops(list(range(operators)), frames, res, seed=3))
+        clf = PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])
+        clf.meta["source"] = f"synthetic, {operators} operators x {frames} frames x 2 resolutions"
         try:
-            return PostureClassifier.load(path)
-        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
-            pass
-    print(f"training the default posture model on synthetic crops -> {path}", file=sys.stderr)
-    crops = []
-    for res in ("224x171", "320x240"):
-        crops += list(tracked_crops(list(range(operators)), frames, res, seed=3))
-    clf = PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])
-    clf.meta["source"] = f"synthetic, {operators} operators x {frames} frames x 2 resolutions"
+            clf.save(path)
+        except OSError as exc:
+            print(f"could not cache the posture model ({exc}); it will be retrained next time",
+                  file=sys.stderr)
+        return clf
+
+
+def _cached_posture(path: Path) -> PostureClassifier | None:
+    if not path.is_file():
+        return None
     try:
-        clf.save(path)
-    except OSError as exc:
-        print(f"could not cache the posture model ({exc}); it will be retrained next time",
-              file=sys.stderr)
-    return clf
+        return PostureClassifier.load(path)
+    except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
+        return None
 
 
 def default_assembly_model(operators: int = 6, repeats: int = 2):
@@ -97,12 +110,62 @@ def default_five_state_model(operators: int = 10):
 
 
 def _cached_or_trained(path: Path, version_attr: str, version: int, what: str, data: str, train):
-    """The cached `what` model at `path` (of this version), or `train()`'s, then cached."""
+    """The cached `what` model at `path` (of this version), or `train()`'s, then cached.
+
+    Processes sharing the cache train a model once: the first takes a lock beside the file,
+    the others wait for it and load what it stored.
+    """
     obj = _cached(path, version_attr, version)
     if obj is not None:
         return obj
-    print(f"training the default {what} model on {data} -> {path}", file=sys.stderr)
-    return _store(path, train(), what)
+    with _lock(path):
+        obj = _cached(path, version_attr, version)  # trained while we waited for the lock
+        if obj is not None:
+            return obj
+        print(f"training the default {what} model on {data} -> {path}", file=sys.stderr)
+        return _store(path, train(), what)
+
+
+@contextmanager
+def _lock(path: Path):
+    """An exclusive lock on `path`.lock (none where the cache folder cannot be written)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        f = open(path.with_suffix(".lock"), "w")  # noqa: SIM115 - closed below
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        yield
+    finally:
+        f.close()  # releases the lock
+
+
+DEFAULT_MODELS = {"posture": default_posture_model, "assembly": default_assembly_model,
+                  "five-state": default_five_state_model}
+
+
+def warm(names: list[str] | None = None, jobs: int = 1) -> dict[str, str]:
+    """Train (or just load) the default models `names` (default: all), `jobs` processes at
+    a time; returns name -> the class of the model now in the cache."""
+    names = list(DEFAULT_MODELS) if names is None else names
+    unknown = [n for n in names if n not in DEFAULT_MODELS]
+    if unknown:
+        raise ValueError(f"unknown model(s) {unknown}; available: {sorted(DEFAULT_MODELS)}")
+    if jobs <= 1 or len(names) <= 1:
+        return {n: type(DEFAULT_MODELS[n]()).__name__ for n in names}
+    from concurrent.futures import ProcessPoolExecutor
+
+    # the longest first: the assembly model takes about as long as the two others together
+    order = sorted(names, key=("assembly", "five-state", "posture").index)
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {n: pool.submit(_warm_one, n) for n in order}
+        return {n: futures[n].result() for n in names}
+
+
+def _warm_one(name: str) -> str:
+    return type(DEFAULT_MODELS[name]()).__name__
 
 
 def _cached(path: Path, version_attr: str, version: int):

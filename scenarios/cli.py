@@ -37,6 +37,21 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _models(args: argparse.Namespace) -> int:
+    import os
+
+    from perception.model_cache import DEFAULT_MODELS, cache_dir, warm
+
+    names = args.only.split(",") if args.only else list(DEFAULT_MODELS)
+    try:
+        done = warm(names, jobs=args.jobs or os.cpu_count() or 1)
+    except ValueError as exc:
+        raise GesturearmError(str(exc)) from exc
+    for name, kind in done.items():
+        print(f"{name}: {kind} in {cache_dir()}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -72,6 +87,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     bench.add_argument("--quick", action="store_true", help="bridge: fewer messages (smoke run)")
     bench.set_defaults(func=_bench)
+
+    models = sub.add_parser(
+        "models", help="train the default models into the cache (or check they are there)",
+        description="The commands that need the default posture, five-state and assembly "
+        "models train them on synthetic data the first time (minutes) and cache them in "
+        "$GESTUREARM_CACHE (default ~/.cache/gesturearm). This trains the missing ones now, "
+        "in parallel; processes that need a model being trained wait for it.",
+    )
+    models.add_argument("--only", default="",
+                        help="comma-separated subset of posture,assembly,five-state (default: all)")
+    models.add_argument("--jobs", type=int, default=0,
+                        help="processes in parallel (default: one per core)")
+    models.set_defaults(func=_models)
 
     from scenarios.cli_bridge import add_bridge_commands
 

@@ -1,0 +1,56 @@
+"""The default-model cache: processes sharing it train a model once, and bad names are refused."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from pathlib import Path
+
+import pytest
+
+from perception import model_cache
+
+
+class _Model:
+    version = 7
+
+
+def _train_slowly(log: str):
+    with open(log, "a") as f:  # one line per training
+        f.write("trained\n")
+    time.sleep(1.0)
+    return _Model()
+
+
+def _get(path: str, log: str, out: str) -> None:
+    obj = model_cache._cached_or_trained(Path(path), "version", 7, "test", "nothing",
+                                         lambda: _train_slowly(log))
+    Path(out).write_text(type(obj).__name__)
+
+
+def test_two_processes_asking_for_a_missing_model_train_it_once(tmp_path):
+    path, log = tmp_path / "m.joblib", tmp_path / "log.txt"
+    ctx = mp.get_context("fork")
+    procs = [ctx.Process(target=_get, args=(str(path), str(log), str(tmp_path / f"out{i}")))
+             for i in range(2)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(60)
+        assert p.exitcode == 0
+    assert log.read_text().count("trained") == 1
+    assert [(tmp_path / f"out{i}").read_text() for i in range(2)] == ["_Model", "_Model"]
+    # a later caller loads it
+    assert isinstance(model_cache._cached_or_trained(path, "version", 7, "t", "n", None), _Model)
+
+
+def test_a_model_of_another_version_is_retrained(tmp_path):
+    path, log = tmp_path / "m.joblib", tmp_path / "log.txt"
+    model_cache._store(path, _Model(), "test")
+    obj = model_cache._cached_or_trained(path, "version", 8, "t", "n", lambda: _train_slowly(str(log)))
+    assert log.read_text().count("trained") == 1 and isinstance(obj, _Model)
+
+
+def test_unknown_model_names_are_refused():
+    with pytest.raises(ValueError, match="unknown model"):
+        model_cache.warm(["posture", "nonsense"])
