@@ -32,7 +32,10 @@ Unusual events, each with its reaction (all logged, counted, published):
 - operator_paused (no step change for `pause_s`): the timing model stops
   predicting (only the next take is prepared);
 - grip_lost (a dropped part): the fetch is started again from the feeder;
-- hand_in_path: handled by speed and separation monitoring (slow, stop);
+- hand_in_path: handled by speed and separation monitoring (slow, stop), and
+  kept from happening where the task says where the hands go: a tray the
+  operator's hands pass or reach into is closed to the arm (`slot_open`)
+  while that gesture is under way or about to start;
 - lost_place (the operator waits, every tray empty, and the recogniser's step
   is more than two takes off): the next take's part is fetched anyway.
 """
@@ -67,6 +70,14 @@ class CellConfig:
     # any error of the predicted step times makes a just-in-time part late, and the arm
     # cannot win back the time it stood idle; a part placed early costs nothing
     start: str = "asap"
+    # trays a gesture's hands sweep past without taking from them (the box stands beyond the
+    # left tray for the operator): closed to the arm from the step before it, while it is
+    # under way, to the end of the gesture, and at most `sweep_max_s`
+    sweeps: dict = field(default_factory=lambda: {"G5": ("left",)})
+    sweep_max_s: float = 6.0
+    # a take's tray stays closed after its part was lifted, while the hand draws back
+    # (until the take is recognised done, and at most this long) [s]
+    retract_s: float = 1.5
 
     def __post_init__(self) -> None:
         if self.policy not in ("anticipative", "reactive"):
@@ -119,6 +130,8 @@ class AssemblyCell:
         self.away = False
         self._paused = False
         self._placed_at: dict[int, float] = {}  # take step -> when its part was placed
+        self._taken_at: dict[str, float] = {}  # slot -> when its tray sensor saw a part go
+        self._sweep_since: dict[str, float] = {}  # slot -> since when a sweep closes it
 
     # -- inputs ----------------------------------------------------------------------------
     def on_step(self, msg: AssemblyStep, now_s: float, event: str = "") -> None:
@@ -153,6 +166,7 @@ class AssemblyCell:
                 slot = TAKES[k][1]
                 if self.placed[slot] is not None and self.placed[slot].step == k:
                     self.placed[slot] = None  # the operator took it
+                self._taken_at.pop(slot, None)  # the take is done: the hand is back
             k += 1
             if k == n:
                 k, c = 0, c + 1
@@ -182,6 +196,11 @@ class AssemblyCell:
         """The next takes (`horizon` of them, default the config's): (cycle, step, seconds
         until the operator reaches for it)."""
         horizon = horizon or self.config.horizon
+        return [(c, k, t) for c, k, t in self.upcoming_steps(horizon) if k in TAKES][:horizon]
+
+    def upcoming_steps(self, takes: int) -> list[tuple[int, int, float]]:
+        """The steps from the one under way (or next) on, until `takes` takes are among them
+        and one step beyond: (cycle, step, seconds until it starts; 0 for the current one)."""
         n = len(self.task)
         out = []
         t = 0.0
@@ -189,10 +208,10 @@ class AssemblyCell:
         # the step under way: what is left of it
         d = self.step_duration(self.task[k])
         elapsed = self._now - self._step_since
-        first = True
-        while len(out) < horizon:
-            if k in TAKES:
-                out.append((c, k, t))
+        first, seen = True, 0
+        while seen <= takes:
+            out.append((c, k, t))
+            seen += k in TAKES
             if first:
                 # an overrun step is taken to end now (a slower operator: the durations adapt)
                 t += max(d - elapsed, 0.0) if not self.active else d * (1.0 - self.progress)
@@ -204,6 +223,24 @@ class AssemblyCell:
                 k, c = 0, c + 1
         return out
 
+    def _sweep_windows(self, slot: str, steps: list) -> list[tuple[float, float]]:
+        """When (from now [s]) `slot` is predicted closed by a sweeping gesture: from the start
+        of the step before it to its end (`slot_open`'s rule, on the predicted step times)."""
+        sweeps = self.config.sweeps
+        out = []
+        for i, (_c, k, t) in enumerate(steps):
+            if slot in sweeps.get(self.task[k], ()) and i + 1 < len(steps):
+                out.append((steps[i - 1][2] if i > 0 else 0.0, steps[i + 1][2]))
+        return out
+
+    @staticmethod
+    def _open_at(t: float, windows: list[tuple[float, float]]) -> float:
+        """The first time >= t outside every window."""
+        for a, b in sorted(windows):
+            if a <= t < b:
+                t = b
+        return t
+
     def decide(self, now_s: float, robot_busy: bool) -> Job | None:
         """The fetch to start now, if any (None while the robot is busy)."""
         cfg = self.config
@@ -214,6 +251,7 @@ class AssemblyCell:
             for slot, placed in self.placed.items():
                 if placed is not None and not on_tray[slot]:
                     self.placed[slot] = None  # taken (usually before its step is recognised)
+                    self._taken_at[slot] = now_s
                     self.log.counts["taken_by_tray_sensor"] += 1
         away = self._last_hand is None or now_s - self._last_hand > cfg.away_s
         if away != self.away:
@@ -265,9 +303,8 @@ class AssemblyCell:
                 waiting = False
         if not waiting:
             free = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None]
-            if cfg.policy == "anticipative" and takes and (not free or free[0] != takes[0]) \
-                    and self._pick_ahead_first(takes, free, upcoming):
-                free = [takes[0]]
+            if cfg.policy == "anticipative" and takes:
+                free = [self._first_fetch(takes, free, upcoming)]
             if not free:
                 return None  # every slot still holds the part of an earlier take
             c, k, _ = free[0]
@@ -296,30 +333,67 @@ class AssemblyCell:
         self._set_state("fetching", f"{comp} for step {k} of cycle {c} ({cfg.policy})")
         return job
 
-    def _pick_ahead_first(self, takes: list, free: list, upcoming: list) -> bool:
-        """The next take's slot still holds the part of the take before: fetch its part now
-        anyway (the robot picks it and holds it at the feeder until the slot is free), or
-        first the other claw's part? Picked ahead only when that makes the parts less late
-        (an arm holding a part is an arm that cannot fetch another)."""
+    def _first_fetch(self, takes: list, free: list, upcoming: list) -> tuple[int, int, float]:
+        """Which part to fetch first: the next take's, or the first later one for the other
+        slot? Whichever order leaves the parts less late, on the predicted step times (ties:
+        the next take's when its slot is free, else the other one).
+
+        The next take's slot may still hold the part of the take before: its part is then
+        picked ahead (the robot holds it above the feeder until the slot is free), and an arm
+        holding a part is an arm that cannot fetch another. A slot a gesture will sweep past
+        (`sweeps`) takes a part only before or after that gesture."""
+        x = takes[0]
+        slot_x = TAKES[x[1]][1]
+        others = [f for f in free if TAKES[f[1]][1] != slot_x]
+        x_free = bool(free) and free[0] == x
+        if not others:
+            return x  # nothing else to do (picked ahead if its slot is busy)
+        y = others[0]
         F, margin = self.fetch_duration, self.config.margin_s
         pick, place = 0.55 * F, 0.45 * F  # feeder -> lifted part; lifted part -> slot, back
-        _c0, k0, t0 = takes[0]
-        slot = TAKES[k0][1]
-        # the slot frees once the operator has taken the part in it: the take before in the
-        # same slot (under way now when it is not among the upcoming ones)
-        before = [t for _c, k, t in upcoming if TAKES[k][1] == slot and t < t0]
-        t_free = (before[-1] if before else 0.0) + 0.5 * self.step_duration(self.task[k0])
-        need0 = t0 - margin
-        if not free:
-            return True  # nothing else to do: pick ahead
-        need1 = free[0][2] - margin
-        # order A: this part first (picked, held, placed when free), then the other one
-        a0 = max(pick, t_free) + place
-        late_a = max(0.0, a0 - need0, a0 + F - need1)
-        # order B: the other one first, then this one
-        b0 = max(F + pick, t_free) + place
-        late_b = max(0.0, F - need1, b0 - need0)
-        return late_a < late_b
+        if x_free:
+            t_free = 0.0
+        else:
+            # the slot frees once the operator has taken the part in it: the take before in
+            # the same slot (under way now when it is not among the upcoming ones)
+            before = [t for _c, k, t in upcoming if TAKES[k][1] == slot_x and t < x[2]]
+            t_free = (before[-1] if before else 0.0) + 0.5 * self.step_duration(self.task[x[1]])
+        steps = self.upcoming_steps(self.config.horizon)
+        win_x = self._sweep_windows(slot_x, steps)
+        win_y = self._sweep_windows(TAKES[y[1]][1], steps)
+        need_x, need_y = x[2] - margin, y[2] - margin
+        # order A: x first (placed once its slot is free and open), then y
+        ax = self._open_at(max(pick, t_free), win_x) + place
+        ay = self._open_at(ax + pick, win_y) + place
+        late_a = max(0.0, ax - need_x, ay - need_y)
+        # order B: y first, then x
+        by = self._open_at(pick, win_y) + place
+        bx = self._open_at(max(by + pick, t_free), win_x) + place
+        late_b = max(0.0, by - need_y, bx - need_x)
+        if x_free:
+            return y if late_b < late_a else x
+        return x if late_a < late_b else y
+
+    def slot_open(self, slot: str) -> bool:
+        """May the arm go down to `slot` now? Not while the operator's hands are, or are about
+        to be, there: a take's hand drawing back from the tray (until the take is recognised
+        done, at most `retract_s` after the part went), and a gesture that sweeps past the
+        tray (from the step before it while that is under way, to the gesture's end, at most
+        `sweep_max_s`)."""
+        cfg, now, n = self.config, self._now, len(self.task)
+        taken = self._taken_at.get(slot)
+        if taken is not None and now - taken < cfg.retract_s:
+            return False
+        k = self.step
+        coming = slot in cfg.sweeps.get(self.task[k], ()) or \
+            (self.active and slot in cfg.sweeps.get(self.task[(k + 1) % n], ()))
+        if not coming:
+            self._sweep_since.pop(slot, None)
+            return True
+        if slot not in self._sweep_since:
+            self._sweep_since[slot] = now
+            self.log.counts["sweep_closed"] += 1
+        return now - self._sweep_since[slot] >= cfg.sweep_max_s
 
     def _waiting_for_part(self) -> bool:
         k = self.step

@@ -72,6 +72,7 @@ class CellRobot:
         self.job: Job | None = None
         self.part: int | None = None
         self.job_started_s = 0.0
+        self.held_s = 0.0  # [s] the current fetch's part held above its feeder, so far
         self.slot_parts: dict[str, int | None] = {s: None for s in self.geo.slots}
         self.q_cmd = q0.copy()
         self._tcp_cmd = self.target.copy()  # the commanded TCP position of the last tick
@@ -120,6 +121,7 @@ class CellRobot:
         self.part = self.world.add_part(PartSpec(job.component, (size,) * 3,
                                                  (fx, fy, self.geo.feeder_z + size / 2)))
         self.job, self.job_started_s = job, now_s
+        self.held_s = 0.0
         self.runner = PathRunner(fetch_path(self.geo, job.component, job.slot, self.target,
                                             self.timing, self._joint_chain()), self.cfg.dt_s)
 
@@ -148,6 +150,8 @@ class CellRobot:
             self._scale_state = state
         outcome: tuple[str, Job | None] = ("", None)
         self.holding = self._must_hold()
+        if self.holding:
+            self.held_s += self.cfg.dt_s
         if self.runner is not None and not self.runner.done and not self.holding:
             p, self.finger, finished = self.runner.step(scale)
             self.target = p

@@ -159,7 +159,7 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
     cell.publish = _publish_cell
     with SimWorld(SimConfig(parts=())) as world:
         robot = CellRobot(world)
-        robot.slot_free = lambda slot: cell.placed[slot] is None
+        robot.slot_free = lambda slot: cell.placed[slot] is None and cell.slot_open(slot)
         cell.tray_sensor = robot.part_in_slot
         if config.staged:
             for k in (0, 1):  # G1's and G2's parts
@@ -247,7 +247,8 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
                 phases.append((t, t, phase))
             outcome, done_job = robot.tick(now_ns)
             if outcome == "done":
-                cell.job_done(done_job, t, t - robot.job_started_s)
+                # the fetch's own duration: holding its part for a busy slot is not fetching
+                cell.job_done(done_job, t, t - robot.job_started_s - robot.held_s)
             elif outcome == "grip_lost":
                 cell.job_failed(done_job, t, "grip_lost")
                 refetches += 1

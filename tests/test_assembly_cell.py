@@ -212,11 +212,12 @@ def test_anticipative_fetches_as_soon_as_the_arm_is_free_by_default():
         CellConfig(start="whenever")
 
 
-def _cell_after_c3_placed(step_s):
+def _cell_after_c3_placed(step_s, sweeps=None):
     """Cycle 0, the operator at step 3 (G4); c3 (step 4) lies in the right slot, c2 of
-    cycle 0 was taken; next: c3's take, then c1 and c2 of cycle 1."""
+    cycle 0 was taken; next: c3's take, then c1 and c2 of cycle 1. `sweeps`: the config's
+    (default: none, the trays only closed by takes)."""
     cell = AssemblyCell(CellConfig(policy="anticipative", step_s=step_s, fetch_s=5.0,
-                                   margin_s=1.0))
+                                   margin_s=1.0, sweeps=sweeps or {}))
     for k in range(4):  # this operator's steps take step_s each
         _step(cell, k * step_s, k, ASSEMBLY_TASK[k])
     cell.stage(Job("c3", "right", 4, 0), 3 * step_s)
@@ -230,6 +231,15 @@ def test_next_part_is_picked_ahead_when_its_slot_frees_before_the_other_is_neede
     # placing it beats fetching c2 first and c1 too late
     cell, now = _cell_after_c3_placed(step_s=2.0)
     assert cell.decide(now, robot_busy=False) == Job("c1", "right", 0, 1)
+
+
+def test_a_part_whose_tray_a_sweep_will_close_goes_first():
+    # the same operator, but the box sweep (G5) closes the left tray from 6 s to 10 s:
+    # c1 held first would put c2 there only after the sweep (12.25 s, needed at 11 s);
+    # c2 first is placed at 5 s and c1 at 10 s (needed at 9 s): less late
+    cell, now = _cell_after_c3_placed(step_s=2.0, sweeps={"G5": ("left",)})
+    assert cell._sweep_windows("left", cell.upcoming_steps(3)) == [(6.0, 10.0)]
+    assert cell.decide(now, robot_busy=False) == Job("c2", "left", 1, 1)
 
 
 def test_the_other_claws_part_comes_first_when_the_slot_stays_busy_for_long():
@@ -277,3 +287,63 @@ def test_lost_recogniser_with_every_planned_part_fetched_still_gets_the_operator
         cell.on_hand(_hand(t), t)
         job = job or cell.decide(t, robot_busy=False)
     assert job == Job("c2", "left", 1, 1)
+
+
+def test_the_tray_a_gesture_sweeps_past_is_closed_from_the_step_before_to_its_end():
+    """The box lies beyond the left tray: the arm may not go down there from the moment the
+    last screw (G4) is under way until the operator has put the hose in the box (G5)."""
+    cell = AssemblyCell(CellConfig(policy="anticipative"))
+    for k in range(6):
+        _step(cell, k, k, ASSEMBLY_TASK[k])
+    assert ASSEMBLY_TASK[6:] == ("G4", "G5")
+    _step(cell, 6.0, 6)  # G4 expected, not begun
+    assert cell.slot_open("left") and cell.slot_open("right")
+    _step(cell, 6.5, 6, "G4", progress=0.4)  # the screw under way: G5 comes next
+    assert not cell.slot_open("left") and cell.slot_open("right")
+    _step(cell, 7.5, 7)  # G4 done, G5 expected
+    assert not cell.slot_open("left")
+    _step(cell, 8.5, 7, "G5", progress=0.5)
+    assert not cell.slot_open("left")
+    _step(cell, 9.5, 0)  # G5 done: the next cycle's first step
+    assert cell.slot_open("left")
+    assert cell.log.counts["sweep_closed"] == 1
+
+
+def test_a_sweep_that_is_never_seen_to_end_closes_the_tray_only_for_a_while():
+    cell = AssemblyCell(CellConfig(policy="anticipative", sweep_max_s=4.0))
+    for k in range(8):
+        _step(cell, k, k, ASSEMBLY_TASK[k])
+    assert not cell.slot_open("left")  # G5 expected at t = 7 s
+    _step(cell, 10.9, 7)
+    assert not cell.slot_open("left")
+    _step(cell, 11.1, 7)  # the recogniser never saw G5 end: the tray opens after 4 s
+    assert cell.slot_open("left")
+
+
+def test_a_take_closes_its_tray_while_the_hand_draws_back():
+    """c3's take (G1 into the right slot): once the tray sensor sees the part go, the arm
+    does not bring the next part there until the take is recognised done, or retract_s."""
+    on_tray = {"right": True, "left": False}
+    cell = AssemblyCell(CellConfig(policy="anticipative", retract_s=1.5))
+    cell.tray_sensor = on_tray.__getitem__
+    for k in range(5):
+        _step(cell, k, k, ASSEMBLY_TASK[k])
+    cell.stage(Job("c3", "right", 4, 0), 3.0)
+    _step(cell, 4.3, 4, "G1", progress=0.5)
+    cell.decide(4.3, robot_busy=True)
+    assert cell.slot_open("right")  # the part is still there: nobody goes down anyway
+    on_tray["right"] = False  # the hand lifts it
+    cell.decide(4.4, robot_busy=True)
+    assert cell.placed["right"] is None and not cell.slot_open("right")
+    _step(cell, 5.0, 5)  # G1 recognised done: the hand is back
+    assert cell.slot_open("right")
+    # the same take never recognised: the tray opens retract_s after the part went
+    cell2 = AssemblyCell(CellConfig(policy="anticipative", retract_s=1.5))
+    cell2.tray_sensor = on_tray.__getitem__
+    cell2.stage(Job("c1", "right", 0, 0), 0.0)
+    _step(cell2, 0.0, 0)
+    cell2.decide(0.5, robot_busy=True)
+    _step(cell2, 1.9, 0, "G1", progress=0.9)
+    assert not cell2.slot_open("right")
+    _step(cell2, 2.1, 0, "G1", progress=0.9)
+    assert cell2.slot_open("right")

@@ -91,3 +91,31 @@ def test_anticipation_shortens_the_cycle_on_the_same_operator():
     assert work["anticipative"] == pytest.approx(work["reactive"], abs=0.3), work
     cmp = compare(m)
     assert 0 < cmp["cycle_time_reduction"] <= cmp["cycle_time_reduction_bound"] + 0.01, cmp
+
+
+def test_the_arm_keeps_off_the_tray_the_box_sweep_passes_while_the_operator_uses_it():
+    """The box lies beyond the left tray: the hose's way into it (G5) passes where the arm
+    puts the next cycle's second part. Two clean cycles, the robot side alone: wherever the
+    arm really is (forward kinematics of its commanded joints, every tick) while the
+    operator's own time line says G5, its TCP stays away from that tray; the part still
+    comes in time for the next cycle."""
+    import numpy as np
+
+    from robot.handover import HandoverGeometry
+    from robot.model import ArmModel
+
+    res = run(AssemblyConfig(cycles=2, policy="anticipative", deviations=False,
+                             perception="truth"), None)
+    assert not res.timed_out and len(res.operator.run.cycle_ends) == 2
+    arm, dt = ArmModel(), 0.001
+    tray = np.array(HandoverGeometry.default().slots["left"][:2])
+    sweeps = [a for a in res.operator.run.activities if a.kind == "G5"]
+    assert len(sweeps) == 2
+    for a in sweeps:
+        ticks = range(int(a.t0 / dt), min(int(a.t1 / dt), len(res.q)), 20)
+        d = min(np.linalg.norm(arm.fk(res.q[i]).translation[:2] - tray) for i in ticks)
+        assert d > 0.2, (a, d)
+    # the second cycle's G2 did not wait long for its part (held back during the sweep)
+    waits = [a.t1 - a.t0 for a in res.operator.run.activities if a.kind == "wait" and a.cycle == 1]
+    assert sum(waits) < 1.5, waits
+    assert res.min_hand_robot_m > 0.05
