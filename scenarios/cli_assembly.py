@@ -29,19 +29,33 @@ def _assembly(args: argparse.Namespace) -> int:
 
         node = Node("assembly", transport_from_args(args))
     policies = ["anticipative", "reactive"] if args.policy == "both" else [args.policy]
+    cfgs = {pol: AssemblyConfig(cycles=args.cycles, policy=pol, deviations=not args.no_deviations,
+                                seed=args.seed, staged=not args.empty_start) for pol in policies}
+    jobs = max(1, min(args.jobs, len(policies))) if node is None else 1
     results, metrics = {}, {}
-    for pol in policies:
-        cfg = AssemblyConfig(cycles=args.cycles, policy=pol, deviations=not args.no_deviations,
-                             seed=args.seed, staged=not args.empty_start)
-        with tqdm(desc=pol, unit=" sim s", file=sys.stderr, bar_format="{desc}: {n:.0f} sim s "
-                  "[{elapsed}, {rate_fmt}]") as bar:
-            def progress(t: float, bar=bar) -> None:
-                bar.n = t
-                bar.refresh() if int(t * 15) % 30 == 0 else None
+    if jobs > 1:
+        # one process per policy (the runs share nothing but the classifier they are given)
+        from concurrent.futures import ProcessPoolExecutor
 
-            res = run(cfg, clf, progress, (lambda m: node.publish(node.keys.cell_state, m))
-                      if node is not None else None)
-        results[pol] = res
+        print(f"running {', '.join(policies)} in {jobs} processes ...", file=sys.stderr)
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pol: pool.submit(run, cfg, clf) for pol, cfg in cfgs.items()}
+            for pol in policies:
+                results[pol] = futures[pol].result()
+                print(f"{pol}: {results[pol].duration_s:.0f} sim s in {results[pol].wall_s:.0f} s",
+                      file=sys.stderr)
+    for pol in policies:
+        if pol not in results:
+            with tqdm(desc=pol, unit=" sim s", file=sys.stderr, bar_format="{desc}: {n:.0f} sim s "
+                      "[{elapsed}, {rate_fmt}]") as bar:
+                def progress(t: float, bar=bar) -> None:
+                    bar.n = t
+                    bar.refresh() if int(t * 15) % 30 == 0 else None
+
+                results[pol] = run(cfgs[pol], clf, progress,
+                                   (lambda m: node.publish(node.keys.cell_state, m))
+                                   if node is not None else None)
+        res = results[pol]
         _write_cell_states(out / f"cell_states_{pol}.jsonl", res.cell_states)
         metrics[pol] = run_metrics(res)
     if node is not None:
@@ -91,6 +105,9 @@ def add_assembly_command(sub) -> None:
                    help="start with empty trays (default: the first two parts are in them, as at "
                         "the start of a shift); the first operator then waits for both")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="run the two policies in this many processes at once (default: 1; "
+                        "2 halves the wall time on 2 cores; not with --publish)")
     p.add_argument("--publish", action="store_true",
                    help="also publish every CellState over Zenoh (transport flags below)")
     add_transport_args(p)
