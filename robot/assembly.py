@@ -72,9 +72,10 @@ class CellConfig:
     start: str = "asap"
     # trays a gesture's hands sweep past without taking from them (the box stands beyond the
     # left tray for the operator): closed to the arm from the step before it, while it is
-    # under way, to the end of the gesture, and at most `sweep_max_s`
+    # under way, to the end of the gesture; at most `sweep_max_s` each (a recogniser that
+    # never sees the end does not close a tray for good; a slow operator's screw takes 6 s)
     sweeps: dict = field(default_factory=lambda: {"G5": ("left",)})
-    sweep_max_s: float = 6.0
+    sweep_max_s: float = 8.0
     # a take's tray stays closed after its part was lifted, while the hand draws back
     # (until the take is recognised done, and at most this long) [s]
     retract_s: float = 1.5
@@ -131,7 +132,7 @@ class AssemblyCell:
         self._paused = False
         self._placed_at: dict[int, float] = {}  # take step -> when its part was placed
         self._taken_at: dict[str, float] = {}  # slot -> when its tray sensor saw a part go
-        self._sweep_since: dict[str, float] = {}  # slot -> since when a sweep closes it
+        self._sweep_since: dict[str, tuple[float, str]] = {}  # slot -> (since, phase) closed
 
     # -- inputs ----------------------------------------------------------------------------
     def on_step(self, msg: AssemblyStep, now_s: float, event: str = "") -> None:
@@ -379,21 +380,26 @@ class AssemblyCell:
         to be, there: a take's hand drawing back from the tray (until the take is recognised
         done, at most `retract_s` after the part went), and a gesture that sweeps past the
         tray (from the step before it while that is under way, to the gesture's end, at most
-        `sweep_max_s`)."""
+        `sweep_max_s` for each of the two)."""
         cfg, now, n = self.config, self._now, len(self.task)
         taken = self._taken_at.get(slot)
         if taken is not None and now - taken < cfg.retract_s:
             return False
         k = self.step
-        coming = slot in cfg.sweeps.get(self.task[k], ()) or \
-            (self.active and slot in cfg.sweeps.get(self.task[(k + 1) % n], ()))
-        if not coming:
+        # "during": the sweeping gesture is the step expected or under way; "before": the
+        # step before it is under way
+        phase = "during" if slot in cfg.sweeps.get(self.task[k], ()) else \
+            ("before" if self.active and slot in cfg.sweeps.get(self.task[(k + 1) % n], ())
+             else None)
+        if phase is None:
             self._sweep_since.pop(slot, None)
             return True
-        if slot not in self._sweep_since:
-            self._sweep_since[slot] = now
+        since = self._sweep_since.get(slot)
+        if since is None:
             self.log.counts["sweep_closed"] += 1
-        return now - self._sweep_since[slot] >= cfg.sweep_max_s
+        if since is None or since[1] != phase:  # each phase has its own time limit
+            self._sweep_since[slot] = since = (now, phase)
+        return now - since[0] >= cfg.sweep_max_s
 
     def _waiting_for_part(self) -> bool:
         k = self.step

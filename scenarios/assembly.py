@@ -159,7 +159,8 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
     cell.publish = _publish_cell
     with SimWorld(SimConfig(parts=())) as world:
         robot = CellRobot(world)
-        robot.slot_free = lambda slot: cell.placed[slot] is None and cell.slot_open(slot)
+        robot.slot_free = lambda slot: cell.placed[slot] is None
+        robot.slot_open = cell.slot_open
         cell.tray_sensor = robot.part_in_slot
         if config.staged:
             for k in (0, 1):  # G1's and G2's parts

@@ -311,12 +311,16 @@ def test_the_tray_a_gesture_sweeps_past_is_closed_from_the_step_before_to_its_en
 
 def test_a_sweep_that_is_never_seen_to_end_closes_the_tray_only_for_a_while():
     cell = AssemblyCell(CellConfig(policy="anticipative", sweep_max_s=4.0))
-    for k in range(8):
+    for k in range(7):
         _step(cell, k, k, ASSEMBLY_TASK[k])
-    assert not cell.slot_open("left")  # G5 expected at t = 7 s
-    _step(cell, 10.9, 7)
+    assert not cell.slot_open("left")  # G4 under way since t = 6 s
+    _step(cell, 9.5, 6, "G4", progress=0.9)  # a long screw
     assert not cell.slot_open("left")
-    _step(cell, 11.1, 7)  # the recogniser never saw G5 end: the tray opens after 4 s
+    _step(cell, 9.9, 7)  # G5 expected: its own time limit starts
+    assert not cell.slot_open("left")
+    _step(cell, 13.8, 7, "G5", progress=0.5)
+    assert not cell.slot_open("left")
+    _step(cell, 14.0, 7)  # the recogniser never saw G5 end: the tray opens 4 s on
     assert cell.slot_open("left")
 
 

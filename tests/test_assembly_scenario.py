@@ -114,7 +114,7 @@ def test_the_arm_keeps_off_the_tray_the_box_sweep_passes_while_the_operator_uses
     for a in sweeps:
         ticks = range(int(a.t0 / dt), min(int(a.t1 / dt), len(res.q)), 20)
         d = min(np.linalg.norm(arm.fk(res.q[i]).translation[:2] - tray) for i in ticks)
-        assert d > 0.2, (a, d)
+        assert d > 0.1, (a, d)  # never over the 0.14 m tray (without the rule: 0.077 m)
     # the second cycle's G2 did not wait long for its part (held back during the sweep)
     waits = [a.t1 - a.t0 for a in res.operator.run.activities if a.kind == "wait" and a.cycle == 1]
     assert sum(waits) < 1.5, waits

@@ -85,3 +85,55 @@ def test_a_part_picked_ahead_waits_at_the_feeder_until_its_slot_is_free(cell_rob
     r.take("right")  # the operator takes the old part
     assert clock.until_done() == "done"
     assert r.slot_parts["right"] == part
+
+
+def test_a_part_for_a_closed_tray_waits_short_of_it_and_is_placed_once_it_opens(cell_robot):
+    """The tray is free but the cell keeps it closed (a hand will pass it): the part waits
+    stage_m short of it, towards the robot, still in the gripper, and goes down once open."""
+    r = cell_robot
+    clock = _Clock(r)
+    is_open = {"left": False}
+    r.slot_open = is_open.__getitem__
+    r.start(Job("c2", "left", 1, 0), 0.0)
+    held = 0
+    sx, sy, sz = r.geo.slots["left"]
+    for _ in range(9000):
+        outcome, _ = clock.tick()
+        assert outcome != "grip_lost"
+        tcp = r.world.link_pose("tcp")[0]
+        assert np.hypot(tcp[0] - sx, tcp[1] - sy) > 0.1 or tcp[2] > sz + 0.09  # never down there
+        if r.phase == "hold":
+            held += 1
+    assert held > 3000 and r.job is not None and r.slot_parts["left"] is None
+    tcp = r.world.link_pose("tcp")[0]
+    d = np.hypot(tcp[0] - sx, tcp[1] - sy)
+    assert d == pytest.approx(r.geo.stage_m, abs=0.02)  # waiting just short of the tray
+    assert np.hypot(*tcp[:2]) < np.hypot(sx, sy)  # on the robot's side of it
+    is_open["left"] = True
+    assert clock.until_done() == "done"
+    pos, _ = r.world.body_pose(r.slot_parts["left"])
+    assert np.hypot(pos[0] - sx, pos[1] - sy) < 0.015 and pos[2] > sz
+
+
+def test_a_tray_that_closes_while_the_part_is_on_its_way_sends_it_back_to_wait(cell_robot):
+    r = cell_robot
+    clock = _Clock(r)
+    is_open = {"left": True}
+    r.slot_open = is_open.__getitem__
+    r.start(Job("c2", "left", 1, 0), 0.0)
+    sx, sy, sz = r.geo.slots["left"]
+    # the part lifted, on its way over to the tray
+    while not (r.runner.segments[r.runner.index].needs_slot and r.runner.t_seg > 0.1):
+        clock.tick()
+    is_open["left"] = False
+    held = 0
+    for _ in range(6000):
+        assert clock.tick()[0] != "grip_lost"
+        tcp = r.world.link_pose("tcp")[0]
+        assert np.hypot(tcp[0] - sx, tcp[1] - sy) > 0.1 or tcp[2] > sz + 0.09  # never down there
+        held += r.phase == "hold"
+    assert held > 1000 and r.backed_off == 1 and r.slot_parts["left"] is None
+    tcp = r.world.link_pose("tcp")[0]
+    assert np.hypot(tcp[0] - sx, tcp[1] - sy) == pytest.approx(r.geo.stage_m, abs=0.02)
+    is_open["left"] = True
+    assert clock.until_done() == "done"
