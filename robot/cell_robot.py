@@ -7,8 +7,10 @@ PyBullet. Trays for the two handover slots stand on the table; the feeder
 hands out a new part on its shelf for every fetch. A part fetched while its
 slot still holds the part before waits, lifted above its feeder, until the
 slot is free (the tray's part gone and, if `slot_free` is given, the cell
-agreeing); a part for a free tray the cell keeps closed (`slot_open`: the
-operator's hands are on their way past it) waits `stage_m` short of it. Every tick is recorded for the limit check and the Gantt chart.
+agreeing); with `slot_open` given, a part for a free tray the cell keeps
+closed (the operator's hands on their way past it) waits `stage_m` short of
+it (the assembly scenario does not use this: see scenarios/assembly.py).
+Every tick is recorded for the limit check and the Gantt chart.
 """
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ class CellRobot:
         self.job: Job | None = None
         self.part: int | None = None
         self.job_started_s = 0.0
-        self.held_s = 0.0  # [s] the current fetch's part held above its feeder, so far
+        self.held_s = 0.0  # [s] the current fetch's part held (feeder or stage point), so far
         self.backed_off = 0  # times a tray closed as the part arrived above it
         self.slot_parts: dict[str, int | None] = {s: None for s in self.geo.slots}
         self.q_cmd = q0.copy()
