@@ -7,10 +7,7 @@ PyBullet. Trays for the two handover slots stand on the table; the feeder
 hands out a new part on its shelf for every fetch. A part fetched while its
 slot still holds the part before waits, lifted above its feeder, until the
 slot is free (the tray's part gone and, if `slot_free` is given, the cell
-agreeing); with `slot_open` given, a part for a free tray the cell keeps
-closed (the operator's hands on their way past it) waits `stage_m` short of
-it (the assembly scenario does not use this: see scenarios/assembly.py).
-Every tick is recorded for the limit check and the Gantt chart.
+agreeing). Every tick is recorded for the limit check and the Gantt chart.
 """
 
 from __future__ import annotations
@@ -25,7 +22,7 @@ from bridge.messages import HandState, RobotState
 from robot.assembly import Job
 from robot.controller import Controller, ControllerConfig
 from robot.handover import (GRIP_OPEN, HandoverGeometry, PathRunner, PathTiming, Segment,
-                            fetch_path, holds_part, stage_point)
+                            fetch_path, holds_part)
 from robot.ik import pose_from, solve_ik
 from robot.model import ArmModel
 from robot.proximity import ProximityConfig, ProximityMonitor
@@ -75,8 +72,7 @@ class CellRobot:
         self.job: Job | None = None
         self.part: int | None = None
         self.job_started_s = 0.0
-        self.held_s = 0.0  # [s] the current fetch's part held (feeder or stage point), so far
-        self.backed_off = 0  # times a tray closed as the part arrived above it
+        self.held_s = 0.0  # [s] the current fetch's part held above its feeder, so far
         self.slot_parts: dict[str, int | None] = {s: None for s in self.geo.slots}
         self.q_cmd = q0.copy()
         self._tcp_cmd = self.target.copy()  # the commanded TCP position of the last tick
@@ -88,7 +84,6 @@ class CellRobot:
         self.finger = GRIP_OPEN
         self.holding = False  # a part picked ahead waits for its slot
         self.slot_free: Callable[[str], bool] | None = None  # the cell's view of the slots
-        self.slot_open: Callable[[str], bool] | None = None  # the arm may go down to it
         # start at the wait pose
         self.runner = PathRunner([Segment("to_wait", self.target, np.array(self.geo.wait), 1.2,
                                           GRIP_OPEN)], self.cfg.dt_s)
@@ -184,43 +179,14 @@ class CellRobot:
         return outcome
 
     def _must_hold(self) -> bool:
-        """A part picked ahead waits above its feeder until its slot is free, and a part for
-        a free but closed slot waits at the stage point until it opens."""
+        """A part picked ahead waits above its feeder until its slot is free."""
         r, job = self.runner, self.job
-        if r is None or r.done or job is None or r.t_seg > 0.0:
-            return False
-        seg = r.segments[r.index]
-        closed = self.slot_open is not None and not self.slot_open(job.slot)
-        if seg.needs_open:
-            return closed
-        if closed and seg.name == "place" and seg.check_grip:
-            # about to go down to a tray that closed while the part was on its way: back off
-            # to the stage point and wait there
-            self._to_stage(r, back=True)
-            self.backed_off += 1
-            return False
-        if not seg.needs_slot:
+        if r is None or r.done or job is None or r.t_seg > 0.0 or \
+                not r.segments[r.index].needs_slot:
             return False
         # the tray's own sensor (a part lies on it) and the cell's plan (its take was seen)
-        if self.slot_parts[job.slot] is not None or \
-                (self.slot_free is not None and not self.slot_free(job.slot)):
-            return True
-        if closed:
-            self._to_stage(r)
-        return False
-
-    def _to_stage(self, r: PathRunner, back: bool = False) -> None:
-        """Split the carry to the slot at the stage point; the second half waits for it to
-        open. `back`: the arm is already above the slot: out to the stage point and back."""
-        seg = r.segments[r.index]
-        stage = stage_point(self.geo, seg.start if back else seg.end)
-        delta = self._joint_chain()
-        a = seg.start
-        b = seg.start if back else seg.end
-        first = Segment("carry", a, stage, self.timing.move_s(a, stage, delta(stage)), seg.finger)
-        second = Segment("carry", stage, b, self.timing.move_s(stage, b, delta(b)), seg.finger,
-                         False if back else seg.check_grip, needs_open=True)
-        r.segments[r.index:r.index + (0 if back else 1)] = [first, second]
+        return self.slot_parts[job.slot] is not None or \
+            (self.slot_free is not None and not self.slot_free(job.slot))
 
     def _abort_to_wait(self) -> None:
         """The part is gone: open the gripper and go back up, then to the wait pose."""

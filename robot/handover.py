@@ -37,9 +37,6 @@ class HandoverGeometry:
     # the feeder's parts stand on a shelf as high as the trays: a fetch then travels at one
     # working height instead of lifting every part 0.3 m off the table and back down
     feeder_z: float = 0.20
-    # a part for a free tray the operator's hands will pass (closed to the arm) waits this
-    # far short of it, towards the robot [m]: near enough to be placed quickly after
-    stage_m: float = 0.15
 
     @classmethod
     def default(cls) -> HandoverGeometry:
@@ -85,7 +82,6 @@ class Segment:
     finger: float
     check_grip: bool = False  # at its end, a part must be between the fingers
     needs_slot: bool = False  # starts only once the slot is free (the part is held till then)
-    needs_open: bool = False  # starts only once the slot is open to the arm (no hand on its way)
 
 
 def _min_jerk(s: float) -> float:
@@ -97,16 +93,6 @@ def _min_jerk_rate(s: float) -> float:
     """d(_min_jerk)/ds."""
     s = min(max(s, 0.0), 1.0)
     return 30.0 * s * s * (1.0 - s) ** 2
-
-
-def stage_point(geo: HandoverGeometry, above_place: np.ndarray) -> np.ndarray:
-    """Where a part waits for a closed tray: `stage_m` short of the point above it, on the
-    line from the robot's base (world origin), at the same height."""
-    p = np.asarray(above_place, dtype=float)
-    r = float(np.hypot(p[0], p[1]))
-    out = p.copy()
-    out[:2] *= max(r - geo.stage_m, 0.0) / max(r, 1e-9)
-    return out
 
 
 def fetch_path(geo: HandoverGeometry, component: str, slot: str, start: np.ndarray,

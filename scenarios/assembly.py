@@ -160,9 +160,9 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
     with SimWorld(SimConfig(parts=())) as world:
         robot = CellRobot(world)
         # a tray the cell keeps closed counts as busy: the part waits above its feeder. (Waiting
-        # just short of the tray, `robot.slot_open = cell.slot_open`, put the arm over the
-        # table in the top camera's view; on 8 cycles the recogniser then lost its place for
-        # a cycle: 53 of 63 steps, the operator waiting 9 s)
+        # just short of the tray, tried in 4c69990, put the arm over the table in the top
+        # camera's view; on 8 cycles the recogniser then lost its place for a cycle: 53 of 63
+        # steps, the operator waiting 9 s)
         robot.slot_free = lambda slot: cell.placed[slot] is None and cell.slot_open(slot)
         cell.tray_sensor = robot.part_in_slot
         if config.staged:
