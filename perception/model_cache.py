@@ -24,25 +24,24 @@ def cache_dir() -> Path:
 def default_posture_model(operators: int = 8, frames: int = 30) -> PostureClassifier:
     """Load the cached default `shape_svm` model, or train and cache it (~10 s)."""
     path = cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}.joblib"
-    clf = _cached_posture(path)
-    if clf is not None:
-        return clf
-    with _lock(path):
-        clf = _cached_posture(path)  # trained while we waited for the lock
-        if clf is not None:
-            return clf
-        print(f"training the default posture model on synthetic crops -> {path}", file=sys.stderr)
+
+    def train():
         crops = []
         for res in ("224x171", "320x240"):
             crops += list(tracked_crops(list(range(operators)), frames, res, seed=3))
         clf = PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])
         clf.meta["source"] = f"synthetic, {operators} operators x {frames} frames x 2 resolutions"
+        return clf
+
+    def store(p: Path, clf):
         try:
-            clf.save(path)
+            clf.save(p)
         except OSError as exc:
             print(f"could not cache the posture model ({exc}); it will be retrained next time",
                   file=sys.stderr)
         return clf
+
+    return _load_or_train(path, _cached_posture, store, "posture", "synthetic crops", train)
 
 
 def _cached_posture(path: Path) -> PostureClassifier | None:
@@ -110,20 +109,24 @@ def default_five_state_model(operators: int = 10):
 
 
 def _cached_or_trained(path: Path, version_attr: str, version: int, what: str, data: str, train):
-    """The cached `what` model at `path` (of this version), or `train()`'s, then cached.
+    """The cached `what` model at `path` (of this version), or `train()`'s, then cached."""
+    return _load_or_train(path, lambda p: _cached(p, version_attr, version),
+                          lambda p, obj: _store(p, obj, what), what, data, train)
 
-    Processes sharing the cache train a model once: the first takes a lock beside the file,
-    the others wait for it and load what it stored.
-    """
-    obj = _cached(path, version_attr, version)
+
+def _load_or_train(path: Path, load, store, what: str, data: str, train):
+    """`load(path)`, or else `store(path, train())`. Processes sharing the cache train a
+    model once: the first takes a lock beside the file, the others wait for it and load
+    what it stored."""
+    obj = load(path)
     if obj is not None:
         return obj
     with _lock(path):
-        obj = _cached(path, version_attr, version)  # trained while we waited for the lock
+        obj = load(path)  # trained while we waited for the lock
         if obj is not None:
             return obj
         print(f"training the default {what} model on {data} -> {path}", file=sys.stderr)
-        return _store(path, train(), what)
+        return store(path, train())
 
 
 @contextmanager
@@ -154,7 +157,7 @@ def warm(names: list[str] | None = None, jobs: int = 1) -> dict[str, str]:
     if unknown:
         raise ValueError(f"unknown model(s) {unknown}; available: {sorted(DEFAULT_MODELS)}")
     if jobs <= 1 or len(names) <= 1:
-        return {n: type(DEFAULT_MODELS[n]()).__name__ for n in names}
+        return {n: _warm_one(n) for n in names}
     from concurrent.futures import ProcessPoolExecutor
 
     # the longest first: the assembly model takes about as long as the two others together
