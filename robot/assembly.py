@@ -157,6 +157,7 @@ class AssemblyCell:
             self._complete_takes(self.step, self.cycle, msg.step_index, new_cycle)
             self.step, self.cycle, self._step_since = msg.step_index, new_cycle, now_s
         self.active, self.progress = msg.gesture == self.task[self.step], msg.progress
+        self._track_sweeps()
 
     def _complete_takes(self, step: int, cycle: int, new_step: int, new_cycle: int) -> None:
         """Steps from (cycle, step) up to (new_cycle, new_step) are over: their parts were taken."""
@@ -193,11 +194,13 @@ class AssemblyCell:
         f = self._fetch_durations[-3:]
         return float(sum(f) / len(f)) if f else self.config.fetch_s
 
-    def upcoming_takes(self, horizon: int | None = None) -> list[tuple[int, int, float]]:
+    def upcoming_takes(self, horizon: int | None = None,
+                       steps: list | None = None) -> list[tuple[int, int, float]]:
         """The next takes (`horizon` of them, default the config's): (cycle, step, seconds
-        until the operator reaches for it)."""
+        until the operator reaches for it). `steps`: upcoming_steps(horizon), if at hand."""
         horizon = horizon or self.config.horizon
-        return [(c, k, t) for c, k, t in self.upcoming_steps(horizon) if k in TAKES][:horizon]
+        steps = self.upcoming_steps(horizon) if steps is None else steps
+        return [(c, k, t) for c, k, t in steps if k in TAKES][:horizon]
 
     def upcoming_steps(self, takes: int) -> list[tuple[int, int, float]]:
         """The steps from the one under way (or next) on, until `takes` takes are among them
@@ -268,7 +271,8 @@ class AssemblyCell:
         self._paused = paused
         if robot_busy or away:
             return None
-        upcoming = self.upcoming_takes()
+        steps = self.upcoming_steps(cfg.horizon)
+        upcoming = self.upcoming_takes(steps=steps)
         takes = [(c, k, t) for c, k, t in upcoming if (c, k) not in self.done_jobs]
         trays_empty = on_tray is not None and not any(on_tray.values())
         if not takes and trays_empty and idle_s > cfg.wait_s and not self.active:
@@ -305,7 +309,7 @@ class AssemblyCell:
         if not waiting:
             free = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None]
             if cfg.policy == "anticipative" and takes:
-                free = [self._first_fetch(takes, free, upcoming)]
+                free = [self._first_fetch(takes, free, upcoming, steps)]
             if not free:
                 return None  # every slot still holds the part of an earlier take
             c, k, _ = free[0]
@@ -334,7 +338,8 @@ class AssemblyCell:
         self._set_state("fetching", f"{comp} for step {k} of cycle {c} ({cfg.policy})")
         return job
 
-    def _first_fetch(self, takes: list, free: list, upcoming: list) -> tuple[int, int, float]:
+    def _first_fetch(self, takes: list, free: list, upcoming: list,
+                     steps: list) -> tuple[int, int, float]:
         """Which part to fetch first: the next take's, or the first later one for the other
         slot? Whichever order leaves the parts less late, on the predicted step times (ties:
         the next take's when its slot is free, else the other one).
@@ -342,7 +347,7 @@ class AssemblyCell:
         The next take's slot may still hold the part of the take before: its part is then
         picked ahead (the robot holds it above the feeder until the slot is free), and an arm
         holding a part is an arm that cannot fetch another. A slot a gesture will sweep past
-        (`sweeps`) takes a part only before or after that gesture."""
+        (`sweeps`) takes a part only before or after that gesture. `steps`: upcoming_steps()."""
         x = takes[0]
         slot_x = TAKES[x[1]][1]
         others = [f for f in free if TAKES[f[1]][1] != slot_x]
@@ -359,7 +364,6 @@ class AssemblyCell:
             # the same slot (under way now when it is not among the upcoming ones)
             before = [t for _c, k, t in upcoming if TAKES[k][1] == slot_x and t < x[2]]
             t_free = (before[-1] if before else 0.0) + 0.5 * self.step_duration(self.task[x[1]])
-        steps = self.upcoming_steps(self.config.horizon)
         win_x = self._sweep_windows(slot_x, steps)
         win_y = self._sweep_windows(TAKES[y[1]][1], steps)
         need_x, need_y = x[2] - margin, y[2] - margin
@@ -381,25 +385,29 @@ class AssemblyCell:
         done, at most `retract_s` after the part went), and a gesture that sweeps past the
         tray (from the step before it while that is under way, to the gesture's end, at most
         `sweep_max_s` for each of the two)."""
-        cfg, now, n = self.config, self._now, len(self.task)
+        cfg, now = self.config, self._now
         taken = self._taken_at.get(slot)
         if taken is not None and now - taken < cfg.retract_s:
             return False
-        k = self.step
-        # "during": the sweeping gesture is the step expected or under way; "before": the
-        # step before it is under way
-        phase = "during" if slot in cfg.sweeps.get(self.task[k], ()) else \
-            ("before" if self.active and slot in cfg.sweeps.get(self.task[(k + 1) % n], ())
-             else None)
-        if phase is None:
-            self._sweep_since.pop(slot, None)
-            return True
         since = self._sweep_since.get(slot)
-        if since is None:
-            self.log.counts["sweep_closed"] += 1
-        if since is None or since[1] != phase:  # each phase has its own time limit
-            self._sweep_since[slot] = since = (now, phase)
-        return now - since[0] >= cfg.sweep_max_s
+        return since is None or now - since[0] >= cfg.sweep_max_s
+
+    def _track_sweeps(self) -> None:
+        """Since when each swept tray is closed, per phase ("before": the step before the
+        sweeping gesture under way; "during": the sweeping gesture expected or under way)."""
+        cfg, n, k = self.config, len(self.task), self.step
+        for slot in {s for slots in cfg.sweeps.values() for s in slots}:
+            phase = "during" if slot in cfg.sweeps.get(self.task[k], ()) else \
+                ("before" if self.active and slot in cfg.sweeps.get(self.task[(k + 1) % n], ())
+                 else None)
+            since = self._sweep_since.get(slot)
+            if phase is None:
+                self._sweep_since.pop(slot, None)
+                continue
+            if since is None:
+                self.log.counts["sweep_closed"] += 1
+            if since is None or since[1] != phase:  # each phase has its own time limit
+                self._sweep_since[slot] = (self._now, phase)
 
     def _waiting_for_part(self) -> bool:
         k = self.step
