@@ -14,6 +14,7 @@ from pathlib import Path
 
 from perception.datasets import tracked_crops
 from perception.posture import MODEL_FORMAT, PostureClassifier
+from perception.scene import RENDER_VERSION
 
 
 def cache_dir() -> Path:
@@ -21,9 +22,14 @@ def cache_dir() -> Path:
     return Path(os.environ.get("GESTUREARM_CACHE", Path.home() / ".cache" / "gesturearm"))
 
 
+def posture_model_path() -> Path:
+    """The default posture model's cache file (for a process that loads it by path)."""
+    return cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
+
+
 def default_posture_model(operators: int = 8, frames: int = 30) -> PostureClassifier:
     """Load the cached default `shape_svm` model, or train and cache it (~10 s)."""
-    path = cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}.joblib"
+    path = posture_model_path()
 
     def train():
         crops = []
@@ -74,7 +80,7 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
         return clf
 
     return _cached_or_trained(
-        cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}.joblib",
+        cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}_r{RENDER_VERSION}.joblib",
         "feature_version", FEATURE_VERSION, "assembly", "rendered top-view operators", train)
 
 
@@ -103,8 +109,8 @@ def default_five_state_model(operators: int = 10):
                               "particle-filter angles, 4 gestures + steering each"}
         return clf
 
-    return _cached_or_trained(cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}.joblib",
-                              "version", FIVE_STATE_VERSION, "five-state gesture",
+    path = cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}_r{RENDER_VERSION}.joblib"
+    return _cached_or_trained(path, "version", FIVE_STATE_VERSION, "five-state gesture",
                               "rendered operators", train)
 
 

@@ -109,81 +109,105 @@ def _screen_box(c: np.ndarray, r: float, k: Intrinsics) -> tuple[int, int, int, 
     return u0, u1, v0, v1
 
 
-def _hit_sphere(d: np.ndarray, p: Sphere) -> tuple[np.ndarray, np.ndarray]:
-    dd = np.einsum("...i,...i", d, d)
-    b = d @ p.c
-    disc = b * b - dd * (p.c @ p.c - p.r * p.r)
-    t = (b - np.sqrt(np.maximum(disc, 0))) / dd
-    t[disc < 0] = np.inf
-    n = d * np.where(np.isfinite(t), t, 0.0)[..., None] - p.c
-    return t, n
+def _dot(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rays (x, y, 1) dotted with v: x, y broadcast (a row and a column of the screen box,
+    or the same pixels' coordinates)."""
+    return x * v[0] + y * v[1] + v[2]
 
 
-def _hit_capsule(d: np.ndarray, p: Capsule) -> tuple[np.ndarray, np.ndarray]:
-    # ray origin 0; capsule = segment a-b swept by radius r
+def _hit_sphere(x: np.ndarray, y: np.ndarray, dd: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+    """Ray parameter t of the first hit of rays (x, y, 1) from the origin (inf: none)."""
+    b = _dot(x, y, c)
+    disc = b * b - dd * (c @ c - r * r)
+    with np.errstate(invalid="ignore"):
+        t = (b - np.sqrt(disc)) / dd
+    t[~(disc >= 0)] = np.inf
+    return t
+
+
+def _hit_capsule(x: np.ndarray, y: np.ndarray, dd: np.ndarray, p: Capsule) -> np.ndarray:
+    # ray origin 0; capsule = segment a-b swept by radius r. Only the rays that meet the
+    # infinite cylinder (h >= 0) can meet the capsule: the rest of the box is skipped.
     ba = p.b - p.a
     oa = -p.a
     baba = ba @ ba
-    bard = d @ ba
+    bard = _dot(x, y, ba)
     baoa = oa @ ba
-    rdoa = d @ oa
-    oaoa = oa @ oa
-    dd = np.einsum("...i,...i", d, d)
     qa = baba * dd - bard * bard
-    qb = baba * rdoa - baoa * bard
-    qc = baba * oaoa - baoa * baoa - p.r * p.r * baba
+    qb = baba * _dot(x, y, oa) - baoa * bard
+    qc = baba * (oa @ oa) - baoa * baoa - p.r * p.r * baba
     h = qb * qb - qa * qc
+    t = np.full(h.shape, np.inf)
+    near = h >= 0
+    if not near.any():
+        return t
+    rows, cols = np.nonzero(near)
+    xn, yn = x[0, cols], y[rows, 0]
+    qa, qb, h, bard, ddn = qa[near], qb[near], h[near], bard[near], dd[near]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_cyl = (-qb - np.sqrt(np.maximum(h, 0))) / qa
-    y = baoa + t_cyl * bard
-    t = np.where((h >= 0) & (y > 0) & (y < baba), t_cyl, np.inf)
+        t_cyl = (-qb - np.sqrt(h)) / qa
+    s = baoa + t_cyl * bard
+    tn = np.where((s > 0) & (s < baba), t_cyl, np.inf)
     # caps: the sphere at the end the body is hit beyond
-    for end, sel in ((p.a, y <= 0), (p.b, y >= baba)):
-        need = (h >= 0) & sel & ~np.isfinite(t)
-        if np.any(need):
-            dn = d[need]
-            b = dn @ end
-            disc = b * b - dd[need] * (end @ end - p.r * p.r)
-            ts = (b - np.sqrt(np.maximum(disc, 0))) / dd[need]
-            ts[disc < 0] = np.inf
-            t[need] = ts
-    hit = d * np.where(np.isfinite(t), t, 0)[..., None]
-    s = np.clip(((hit - p.a) @ ba) / baba, 0, 1)
-    n = hit - (p.a + s[..., None] * ba)
-    return t, n
+    for end, sel in ((p.a, s <= 0), (p.b, s >= baba)):
+        if np.any(sel):
+            tn[sel] = _hit_sphere(xn[sel], yn[sel], ddn[sel], end, p.r)
+    t[near] = tn
+    return t
 
 
-def _hit_box(d: np.ndarray, p: Box) -> tuple[np.ndarray, np.ndarray]:
+def _hit_box(d: np.ndarray, p: Box) -> np.ndarray:
     o = -p.c @ p.R  # ray origin and directions in box coordinates
     db = d @ p.R
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / db
         t1 = (-p.h - o) * inv
         t2 = (p.h - o) * inv
-    tmin = np.minimum(t1, t2)
-    tmax = np.maximum(t1, t2)
-    axis = np.argmax(tmin, axis=-1)
-    tn = np.take_along_axis(tmin, axis[..., None], -1)[..., 0]
-    tf = tmax.min(axis=-1)
-    t = np.where((tn <= tf) & (tf > 0) & (tn > 0), tn, np.inf)
-    sign = -np.sign(np.take_along_axis(db, axis[..., None], -1))[..., 0]
-    n = p.R[:, axis].T.reshape(*axis.shape, 3) * sign[..., None] if axis.ndim else p.R[:, axis] * sign
-    return t, n
+    tn = np.minimum(t1, t2).max(axis=-1)
+    tf = np.maximum(t1, t2).min(axis=-1)
+    return np.where((tn <= tf) & (tf > 0) & (tn > 0), tn, np.inf)
 
 
-def render(prims: list[Primitive], k: Intrinsics, rays: np.ndarray | None = None
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ray-cast camera-frame primitives.
+def _normals(p: Primitive, x: np.ndarray) -> np.ndarray:
+    """Outward surface normals (not unit) at surface points x (n, 3) of `p`."""
+    if isinstance(p, Sphere):
+        return x - p.c
+    if isinstance(p, Capsule):
+        ba = p.b - p.a
+        s = np.clip(((x - p.a) @ ba) / (ba @ ba), 0.0, 1.0)
+        return x - (p.a + s[:, None] * ba)
+    if isinstance(p, Box):  # the face a point lies on: its largest coordinate over the extent
+        xb = (x - p.c) @ p.R / p.h
+        axis = np.argmax(np.abs(xb), axis=1)
+        return p.R[:, axis].T * np.sign(xb[np.arange(len(x)), axis])[:, None]
+    return np.broadcast_to(-p.n * np.sign(p.offset or 1.0), x.shape)
+
+
+Layer = tuple[np.ndarray, np.ndarray, np.ndarray]  # depth (inf: none), cos_i, index; float64
+
+
+def render_layer(prims: list[Primitive], k: Intrinsics, rays: np.ndarray | None = None,
+                 base: Layer | None = None, first_index: int = 0) -> Layer:
+    """Ray-cast camera-frame primitives over `base` (a copy is drawn on; default: empty).
+
+    A scene's fixed part (floor, table) is cast once into a layer and every frame's
+    moving primitives over it: the same image as casting all of them together, for the
+    cost of the moving ones. Primitive i gets the index `first_index + i`.
 
     Returns:
-        depth (h, w) float32 [m] along the optical axis (0 = nothing hit),
-        cos_incidence (h, w) float32, index (h, w) int16 of the primitive (-1 = none).
+        depth (h, w) float64 [m] along the optical axis (inf = nothing hit),
+        cos_incidence (h, w) float64, index (h, w) int16 of the primitive (-1 = none).
     """
     rays = k.rays() if rays is None else rays
-    depth = np.full((k.height, k.width), np.inf)
-    cos_i = np.zeros((k.height, k.width))
-    index = np.full((k.height, k.width), -1, dtype=np.int16)
-    for i, p in enumerate(prims):
+    if base is None:
+        depth = np.full((k.height, k.width), np.inf)
+        cos_i = np.zeros((k.height, k.width))
+        index = np.full((k.height, k.width), -1, dtype=np.int16)
+    else:
+        depth, cos_i, index = (a.copy() for a in base)
+    # rays are (x, y, 1): x depends on the column only, y on the row only
+    xs, ys = rays[0, :, 0], rays[:, 0, 1]
+    for i, p in enumerate(prims, first_index):
         if isinstance(p, Plane):
             box = (0, k.width, 0, k.height)
         else:
@@ -198,24 +222,41 @@ def render(prims: list[Primitive], k: Intrinsics, rays: np.ndarray | None = None
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = p.offset / dn
             t = np.where((dn > 1e-9) & (t > 0) if p.offset > 0 else (dn < -1e-9) & (t > 0), t, np.inf)
-            n = np.broadcast_to(-p.n * np.sign(p.offset or 1.0), d.shape)
-        elif isinstance(p, Sphere):
-            t, n = _hit_sphere(d, p)
-        elif isinstance(p, Capsule):
-            t, n = _hit_capsule(d, p)
+        elif isinstance(p, Box):
+            t = _hit_box(d, p)
         else:
-            t, n = _hit_box(d, p)
+            x, y = xs[None, u0:u1], ys[v0:v1, None]
+            dd = x * x + y * y + 1.0
+            t = _hit_sphere(x, y, dd, p.c, p.r) if isinstance(p, Sphere) else _hit_capsule(x, y, dd, p)
         z = t  # rays have z = 1, so t is the depth along the axis
         zb = depth[v0:v1, u0:u1]
         closer = z < zb
         if not np.any(closer):
             continue
-        zb[closer] = z[closer]
-        nn = n[closer]
+        zc = z[closer]
+        zb[closer] = zc
         dn = d[closer]
+        nn = _normals(p, dn * zc[:, None])
         cosv = -np.einsum("ij,ij->i", nn, dn) / (
             np.linalg.norm(nn, axis=1) * np.linalg.norm(dn, axis=1) + 1e-12)
         cos_i[v0:v1, u0:u1][closer] = np.clip(cosv, 0, 1) * p.albedo
         index[v0:v1, u0:u1][closer] = i
-    depth[~np.isfinite(depth)] = 0
-    return depth.astype(np.float32), cos_i.astype(np.float32), index
+    return depth, cos_i, index
+
+
+def render(prims: list[Primitive], k: Intrinsics, rays: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ray-cast camera-frame primitives.
+
+    Returns:
+        depth (h, w) float32 [m] along the optical axis (0 = nothing hit),
+        cos_incidence (h, w) float32, index (h, w) int16 of the primitive (-1 = none).
+    """
+    return finish(render_layer(prims, k, rays))
+
+
+def finish(layer: Layer) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A layer as an image: depth float32 with 0 where nothing was hit, cos_i float32."""
+    depth, cos_i, index = layer
+    depth = np.where(np.isfinite(depth), depth, 0.0).astype(np.float32)
+    return depth, cos_i.astype(np.float32), index

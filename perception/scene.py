@@ -19,7 +19,7 @@ import numpy as np
 from perception.frame import DepthFrame, Intrinsics, look_at
 from perception.human import BodyPose, HandTruth, Operator
 from perception.noise import TofNoise, apply_noise
-from perception.raycast import Box, Capsule, Plane, Primitive, Sphere, render
+from perception.raycast import Box, Capsule, Plane, Primitive, Sphere, finish, render_layer
 
 # The world is the robot's base frame (DESIGN.md): the robot stands on its table,
 # whose top is z = 0, and the operator on the floor 0.75 m below it.
@@ -39,6 +39,10 @@ def intrinsics_for(resolution: str) -> Intrinsics:
     w, h, hf, vf = RESOLUTIONS[resolution]
     return Intrinsics.from_fov(w, h, hf, vf)
 
+
+# Bump when rendered images change: the default models are trained on them, and their cache
+# files carry this number. 2: box faces shaded by their own normals (were scrambled).
+RENDER_VERSION = 2
 
 @dataclass
 class Camera:
@@ -120,16 +124,23 @@ class SceneRenderer:
             x0, x1 = cfg.table_x
             self.static.append(Box(np.array([(x0 + x1) / 2, 0.0, cfg.table_top_z - 0.02]),
                                    np.eye(3), np.array([(x1 - x0) / 2, 0.6, 0.02]), 0.6))
-        self._floor = True
+        self._static = None  # the fixed scene's layer, cast on first use
+
+    def _static_layer(self):
+        """The fixed scene (static primitives, then the floor) cast once: indices 0..S."""
+        if self._static is None:
+            prims = [_to_camera(p, self._T_cw) for p in self.static]
+            # the floor z = FLOOR_Z as a plane in the camera frame: n_c . x = offset
+            R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]
+            n_c = R @ np.array([0.0, 0.0, 1.0])
+            prims.append(Plane(-n_c, float(-(n_c @ t) - FLOOR_Z), 0.3))
+            self._static = render_layer(prims, self.camera.intrinsics, self._rays)
+        return self._static
 
     def render_background(self, n: int = 5, rng: np.random.Generator | None = None) -> list[np.ndarray]:
         """Depth images of the scene without the operator (to learn a background model)."""
         rng = rng or np.random.default_rng(1)
-        prims = [_to_camera(p, self._T_cw) for p in self.static]
-        R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]
-        n_c = R @ np.array([0.0, 0.0, 1.0])
-        prims.append(Plane(-n_c, float(-(n_c @ t) - FLOOR_Z), 0.3))
-        depth, cos_i, _ = render(prims, self.camera.intrinsics, self._rays)
+        depth, cos_i, _ = finish(self._static_layer())
         return [apply_noise(depth, cos_i, self.config.noise, rng) for _ in range(n)]
 
     def render(self, operator: Operator, pose: BodyPose, stamp_ns: int = 0,
@@ -140,21 +151,17 @@ class SceneRenderer:
         rng = rng or np.random.default_rng(0)
         body, truths, labels = operator.primitives(pose)
         moving = moving or []
-        prims_w = body + self.static + moving
-        labels = labels + ["table"] * len(self.static) + ["robot"] * len(moving) + ["floor"]
-        prims = [_to_camera(p, self._T_cw) for p in prims_w]
-        # the floor z = FLOOR_Z as a plane in the camera frame: n_c . x = offset
-        R, t = self._T_cw[:3, :3], self._T_cw[:3, 3]
-        n_c = R @ np.array([0.0, 0.0, 1.0])
-        prims.append(Plane(-n_c, float(-(n_c @ t) - FLOOR_Z), 0.3))
+        labels = ["table"] * len(self.static) + ["floor"] + labels + ["robot"] * len(moving)
+        prims = [_to_camera(p, self._T_cw) for p in body + moving]
         k = self.camera.intrinsics
-        depth, cos_i, index = render(prims, k, self._rays)
+        depth, cos_i, index = finish(render_layer(prims, k, self._rays, self._static_layer(),
+                                                  first_index=len(self.static) + 1))
         noisy = apply_noise(depth, cos_i, self.config.noise, rng)
         with np.errstate(divide="ignore"):
             amp = np.where(depth > 0, cos_i / np.maximum(depth, 0.1) ** 2, 0).astype(np.float32)
-        label_arr = np.array(labels + ["none"])
-        part = label_arr[index]
-        visible = {s: float(np.count_nonzero(part == f"hand_{s}")) for s in ("left", "right")}
+        seen = np.bincount(index.ravel() + 1, minlength=len(labels) + 1)[1:]  # pixels per primitive
+        visible = {s: float(sum(n for n, lab in zip(seen, labels) if lab == f"hand_{s}"))
+                   for s in ("left", "right")}
         frame = DepthFrame(noisy, k, self.camera.T_world_camera.copy(), stamp_ns, amp,
                            source="synthetic")
         return RenderedFrame(frame, truths, visible, index, labels)

@@ -42,14 +42,14 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
 
 def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None) -> dict:
     """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits)."""
-    from perception.model_cache import cache_dir, default_five_state_model, default_posture_model
-    from perception.posture import MODEL_FORMAT
+    from perception.model_cache import (default_five_state_model, default_posture_model,
+                                        posture_model_path)
     from scenarios.teleop import _stop_times
 
     out_dir.mkdir(parents=True, exist_ok=True)
     default_posture_model()  # trained and cached once, before the clock starts
     default_five_state_model()
-    model = str(cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}.joblib")
+    model = str(posture_model_path())
     port = free_tcp_port()
     down0, down1 = script.PERCEPTION_DOWN
     first = _spawn_perception(port, 0.0, min(duration_s, down0), model)

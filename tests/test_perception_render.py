@@ -87,3 +87,22 @@ def test_flying_pixels_lie_between_the_surfaces_and_dropouts_read_zero():
 def test_bad_frames_are_refused_with_the_problem_named(bad, match):
     with pytest.raises(PerceptionError, match=match):
         DepthFrame(bad, K, source="x.png")
+
+
+def test_incidence_on_a_tilted_box_face_matches_the_face_normal_at_every_pixel():
+    """cos_i = n . (-ray) / |ray| on the face seen, n the face's normal (a non-square
+    screen box: an earlier reshape scrambled box normals across rows and columns)."""
+    R = look_at([0, 0, 0], [0.3, 0.2, 1.0])[:3, :3]  # box axes: a tilted frame
+    box = Box(np.array([0.05, -0.02, 1.6]), R, np.array([0.4, 0.25, 0.002]))  # a plate
+    _, cos_i, index = render([box], K)
+    rays = K.rays()
+    seen = index == 0
+    for axis in (0, 1):  # off the rim, where the plate's edges are seen
+        seen &= np.roll(seen, 2, axis) & np.roll(seen, -2, axis)
+    assert seen.sum() > 2000
+    d = rays[seen] / np.linalg.norm(rays[seen], axis=1, keepdims=True)
+    # the camera at the origin sees the face whose outward normal points back to it
+    normals = np.concatenate([R.T, -R.T])
+    facing = normals @ (-box.c)
+    n = normals[np.argmax(facing)]
+    np.testing.assert_allclose(cos_i[seen], -(d @ n), atol=1e-5)
