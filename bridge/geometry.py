@@ -14,9 +14,12 @@ def ray_plane(origin: np.ndarray, direction: np.ndarray, z: float = 0.0) -> np.n
 
 
 def polyline_distance(p: np.ndarray, pts: np.ndarray) -> float:
-    """Distance [m] from point p to the polyline through pts (n, 3), e.g. an arm's axis."""
-    a, b = pts[:-1], pts[1:]
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
-                0.0, 1.0)
-    return float(np.min(np.linalg.norm(a + t[:, None] * ab - p, axis=1)))
+    """Distance [m] from point p (3,), or the nearest of points p (m, 3), to the polyline
+    through pts (n, 3), e.g. an arm's axis."""
+    a = pts[:-1]
+    ab = pts[1:] - a
+    w = np.reshape(p, (-1, 1, 3)) - a  # (m, n - 1, 3)
+    t = (w * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)
+    off = w - t[..., None] * ab
+    return float(np.sqrt((off * off).sum(-1).min()))

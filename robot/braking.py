@@ -7,6 +7,8 @@ safe, so by induction the commanded positions never leave the limits.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -40,3 +42,34 @@ def stop_position(
     d2 = v1 * t2 - peak * t2**2 / 2.0
     d3 = v2 * t3 - peak * t3**2 / 2.0 + J * t3**3 / 6.0
     return p + sign * (d1 + d2 + d3)
+
+
+def unsafe_axes(p: list[float], v: list[float], a: list[float], a_max: list[float],
+                j_max: list[float], lo: list[float], hi: list[float]) -> list[int]:
+    """Indices of the axes whose rest position under maximal braking (as `stop_position`)
+    lies outside [lo, hi]. Plain floats: for the 8 axes of a control tick this is several
+    times faster than the array version (whose every operation costs a numpy call)."""
+    out = []
+    for i in range(len(p)):
+        vi, ai, J, A = v[i], a[i], j_max[i], a_max[i]
+        sign = 1.0 if vi + ai * abs(ai) / (2.0 * J) >= 0.0 else -1.0
+        vi, ai = sign * vi, sign * ai
+        peak = math.sqrt(max(ai * ai / 2.0 + vi * J, 0.0))
+        trapezoid = peak > A
+        if trapezoid:
+            peak = A
+        t1 = max((ai + peak) / J, 0.0)
+        d1 = vi * t1 + ai * t1 * t1 / 2.0 - J * t1 ** 3 / 6.0
+        v1 = vi + ai * t1 - J * t1 * t1 / 2.0
+        t3 = peak / J
+        if trapezoid:
+            v2 = peak * peak / (2.0 * J)
+            t2 = max((v1 - v2) / max(peak, 1e-300), 0.0)
+        else:
+            v2, t2 = v1, 0.0
+        d2 = v1 * t2 - peak * t2 * t2 / 2.0
+        d3 = v2 * t3 - peak * t3 * t3 / 2.0 + J * t3 ** 3 / 6.0
+        stop = p[i] + sign * (d1 + d2 + d3)
+        if stop > hi[i] or stop < lo[i]:
+            out.append(i)
+    return out

@@ -125,8 +125,8 @@ class Controller:
             # the stream's period (a 30 Hz camera gives a step every 33 ms; stepping the
             # reference makes Ruckig's velocity feed-forward ring)
             self._target_from = self._interpolated(stamp_ns)
-            self._target_period_ns = int(np.clip(stamp_ns - self.target_stamp_ns, 1_000_000,
-                                                 100_000_000))
+            self._target_period_ns = int(min(max(stamp_ns - self.target_stamp_ns, 1_000_000),
+                                             100_000_000))
         else:
             self._target_from, self._target_period_ns = target, 0
         self.target, self.target_stamp_ns, self.mode = target, int(stamp_ns), Mode.SERVO
@@ -136,7 +136,7 @@ class Controller:
         if not np.isfinite(finger_m):
             self.rejected["gripper:not finite"] += 1
             raise InvalidTarget(f"gripper target must be finite, got {finger_m}")
-        self.finger_target = float(np.clip(finger_m, 0.0, self.arm.finger_travel))
+        self.finger_target = min(max(float(finger_m), 0.0), self.arm.finger_travel)
 
     def move_to(self, target: pin.SE3, rng: np.random.Generator | None = None) -> bool:
         """Plan a far move: full IK solve, then a point-to-point joint move. False if unreachable."""
@@ -156,7 +156,7 @@ class Controller:
 
     def set_speed_scale(self, scale: float) -> None:
         """External speed scale in [0, 1] (e.g. human proximity)."""
-        self.speed_scale = float(np.clip(scale, 0.0, 1.0)) if np.isfinite(scale) else 0.0
+        self.speed_scale = min(max(float(scale), 0.0), 1.0) if np.isfinite(scale) else 0.0
 
     # -- control tick ----------------------------------------------------------------------
     def step(self, now_ns: int) -> Tick:

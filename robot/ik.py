@@ -13,6 +13,7 @@ status, and `q` is always finite and inside the limits.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import lru_cache
@@ -28,6 +29,7 @@ from robot.model import ArmModel
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 SHOULDER_Z = 0.36  # [m] height of A2, centre of the reachable sphere
 REACH = 0.42 + 0.40 + 0.126 + 0.085  # [m] A2 to the TCP with the arm straight
+_SHOULDER = np.array([0.0, 0.0, SHOULDER_Z])
 _EYE3 = np.eye(3)
 
 
@@ -83,9 +85,9 @@ def pose_from(p_world: np.ndarray, quat_xyzw: np.ndarray) -> pin.SE3:
         raise InvalidTarget(f"position must have shape (3,), got {p_arr.shape}")
     if q_arr.shape != (4,):
         raise InvalidTarget(f"quaternion must have shape (4,) as (x, y, z, w), got {q_arr.shape}")
-    if not (np.all(np.isfinite(p_arr)) and np.all(np.isfinite(q_arr))):
+    if not (np.isfinite(p_arr).all() and np.isfinite(q_arr).all()):
         raise InvalidTarget(f"target has NaN or inf: p={p_arr.tolist()}, q={q_arr.tolist()}")
-    norm = float(np.linalg.norm(q_arr))
+    norm = math.sqrt(q_arr @ q_arr)
     if abs(norm - 1.0) > 1e-3:
         raise InvalidTarget(f"quaternion norm is {norm:.6f}, expected 1 (within 1e-3)")
     x, y, z, w = q_arr / norm
@@ -104,8 +106,8 @@ def check_pose(target: pin.SE3) -> None:
 
 def reachable(target: pin.SE3) -> bool:
     """Cheap necessary condition: the TCP position lies within the arm's reach sphere."""
-    d = target.translation - np.array([0.0, 0.0, SHOULDER_Z])
-    return float(np.linalg.norm(d)) <= REACH
+    d = target.translation - _SHOULDER
+    return float(d @ d) <= REACH * REACH
 
 
 class _Task(NamedTuple):
@@ -143,7 +145,7 @@ def _task(
     manip = np.nan
     if need_manip:
         chol, info = dpotrf(jac @ jac.T)
-        manip = float(np.prod(np.diag(chol))) if info == 0 else 0.0
+        manip = float(chol.diagonal().prod()) if info == 0 else 0.0
     return _Task(err, jac, float(np.sqrt(e_pos @ e_pos)), rot_err, manip)
 
 
@@ -158,12 +160,13 @@ def _damping(manip: float, cfg: IkConfig) -> float:
 def _dls(jac: np.ndarray, err: np.ndarray, lam2: float, pull: np.ndarray | None) -> np.ndarray:
     """Damped least-squares step, plus `pull` projected into the task's null space."""
     A = jac @ jac.T
-    A.flat[:: A.shape[0] + 1] += lam2
+    A.ravel()[:: A.shape[0] + 1] += lam2
     if pull is None:
         _, x, _ = dposv(A, err)
         return jac.T @ x
-    _, x, _ = dposv(A, np.stack((err, jac @ pull), axis=1))
-    return jac.T @ (x[:, 0] - x[:, 1]) + pull
+    # J^T A^-1 err + (I - J^T A^-1 J) pull, with one solve
+    _, x, _ = dposv(A, err - jac @ pull)
+    return jac.T @ x + pull
 
 
 def _bounded_step(
@@ -209,14 +212,14 @@ def _streaming_step(
     prev = None if dq_prev is None else dq_prev * dt_s
     dq = _dls(task.jac, gain * task.err, lam2, pull)
     limited = False
-    ratio = float(np.max(np.abs(dq) / np.maximum(vmax, 1e-15)))
+    ratio = float((np.abs(dq) / np.maximum(vmax, 1e-15)).max())
     if ratio > 1.0:
         dq /= ratio
         limited = True
     if prev is not None:
         change = dq - prev
         dv = cfg.a_ref * dt_s * dt_s
-        worst = float(np.max(np.abs(change)))
+        worst = float(np.abs(change).max())
         if worst > dv:
             dq = prev + change * (dv / worst)
             limited = True
@@ -224,7 +227,7 @@ def _streaming_step(
     # jerk-limited trajectory that follows it can stop before the hard limit.
     hi = np.minimum(hi, np.minimum(vmax, np.sqrt(2.0 * cfg.a_brake * hi) * dt_s))
     lo = np.maximum(lo, -np.minimum(vmax, np.sqrt(2.0 * cfg.a_brake * -lo) * dt_s))
-    if np.any(dq > hi) or np.any(dq < lo):
+    if (dq > hi).any() or (dq < lo).any():
         # keep what the step achieves in task space with the joints that are free
         bounded = _Task(task.jac @ dq, task.jac, task.pos_err, task.rot_err, task.manip)
         dq, _ = _bounded_step(q, bounded, lam2, lo, hi, None)
@@ -273,8 +276,9 @@ def ik_step(
                                       v_scale, dq_prev)
     q_new = arm.clip(q + dq)
     remaining = task.err - task.jac @ (q_new - q)
-    pos_err = float(np.linalg.norm(remaining[:3])) / cfg.pos_weight
-    rot_err = float(np.linalg.norm(remaining[3:])) / cfg.rot_weight if cfg.rot_weight > 0 else 0.0
+    r_pos, r_rot = remaining[:3], remaining[3:]
+    pos_err = math.sqrt(r_pos @ r_pos) / cfg.pos_weight
+    rot_err = math.sqrt(r_rot @ r_rot) / cfg.rot_weight if cfg.rot_weight > 0 else 0.0
     if not reachable(target):
         status = IkStatus.UNREACHABLE
     elif pos_err <= cfg.tol_pos and rot_err <= cfg.tol_rot:

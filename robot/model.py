@@ -94,4 +94,5 @@ class ArmModel:
 
     def clip(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """`q` clipped into the limits shrunk by `margin` [rad]."""
-        return np.clip(q, self.limits.q_min + margin, self.limits.q_max - margin)
+        # minimum/maximum: np.clip costs several times more on a 7-vector (control tick)
+        return np.minimum(np.maximum(q, self.limits.q_min + margin), self.limits.q_max - margin)

@@ -83,9 +83,9 @@ class ProximityMonitor:
             self.min_distance_m = np.inf
             return 1.0
         pts = self.arm_points(q)
-        d = min(polyline_distance(h, pts) for h in fresh) - cfg.arm_radius_m
+        d = polyline_distance(np.array(fresh), pts) - cfg.arm_radius_m
         self.min_distance_m = d
-        ramp = float(np.clip((d - cfg.stop_m) / (cfg.slow_m - cfg.stop_m), 0.0, 1.0))
+        ramp = min(max((d - cfg.stop_m) / (cfg.slow_m - cfg.stop_m), 0.0), 1.0)
         if cfg.v_full_mps is None or ramp <= 0.0:
             return ramp
         if speed_mps is None:

@@ -40,8 +40,8 @@ class Workspace:
 
     def clamp(self, p_world: np.ndarray) -> tuple[np.ndarray, bool]:
         """The nearest point inside the box, and whether `p_world` was outside."""
-        clamped = np.clip(p_world, self.lo, self.hi)
-        return clamped, bool(np.any(clamped != p_world))
+        clamped = np.minimum(np.maximum(p_world, self.lo), self.hi)
+        return clamped, bool((clamped != p_world).any())
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class SingularityScaling:
 
     def scale(self, manipulability: float) -> float:
         """Speed scale in [0, 1] for this manipulability."""
-        return float(np.clip((manipulability - self.halt) / (self.slow - self.halt), 0.0, 1.0))
+        return min(max((manipulability - self.halt) / (self.slow - self.halt), 0.0), 1.0)
 
 
 @dataclass(frozen=True)

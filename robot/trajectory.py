@@ -44,7 +44,7 @@ from ruckig import (
     Synchronization,
 )
 
-from robot.braking import stop_position
+from robot.braking import unsafe_axes
 from robot.errors import TrajectoryError
 
 FOLLOW_GAIN = 5.0  # [1/s] velocity follower: position error -> velocity correction
@@ -120,6 +120,11 @@ class JointTrajectory:
         self._follow = follow
         self._follow_interface = [ControlInterface.Velocity if f else ControlInterface.Position
                                   for f in follow]
+        if limits.p_min is not None:  # plain floats for the per-tick braking check
+            self._brake_limits = (limits.a_max.tolist(), limits.j_max.tolist(),
+                                  (limits.p_min + self.LIMIT_BUFFER).tolist(),
+                                  (limits.p_max - self.LIMIT_BUFFER).tolist())
+        self._v_cap = 0.98 * limits.v_max
         self.filter_interventions = 0  # ticks on which the safety filter made a DoF brake
         self.feedforward_fallbacks = 0  # ticks followed without the acceleration feed-forward
         self.reset(q0)
@@ -197,10 +202,10 @@ class JointTrajectory:
                                                    np.sqrt(lim.a_max * np.abs(error)))
                 v = np.where(follow, v_ref + corr, v_ref)
                 # 0.98: keep Ruckig's own validity check (v + a^2 / 2j <= v_max) satisfied.
-                v = np.clip(v, -0.98 * lim.v_max, 0.98 * lim.v_max)
+                v = np.minimum(np.maximum(v, -self._v_cap), self._v_cap)
                 acc = np.zeros(self.dofs) if target_acceleration is None else target_acceleration
-                a_ok = np.minimum(lim.a_max, np.sqrt(2 * lim.j_max * (0.98 * lim.v_max - np.abs(v))))
-                acc = np.where(follow, 0.0, np.clip(acc, -a_ok, a_ok))
+                a_ok = np.minimum(lim.a_max, np.sqrt(2 * lim.j_max * (self._v_cap - np.abs(v))))
+                acc = np.where(follow, 0.0, np.minimum(np.maximum(acc, -a_ok), a_ok))
                 inp.target_velocity = v.tolist()
                 inp.target_acceleration = acc.tolist()
                 inp.synchronization = Synchronization.No
@@ -241,14 +246,13 @@ class JointTrajectory:
 
     def _filter(self, code: int) -> int:
         """Redo this tick with braking on every DoF that could not stop inside its limits."""
-        lim, out = self.limits, self._out
-        stop = stop_position(
-            np.array(out.new_position), np.array(out.new_velocity),
-            np.array(out.new_acceleration), lim.a_max, lim.j_max,
-        )
-        unsafe = (stop > lim.p_max - self.LIMIT_BUFFER) | (stop < lim.p_min + self.LIMIT_BUFFER)
-        if not unsafe.any():
+        out = self._out
+        axes = unsafe_axes(out.new_position, out.new_velocity, out.new_acceleration,
+                           *self._brake_limits)
+        if not axes:
             return code
+        unsafe = np.zeros(self.dofs, bool)
+        unsafe[axes] = True
         self.filter_interventions += 1
         inp = self._inp
         saved = (inp.target_velocity, inp.target_acceleration, inp.synchronization)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from ruckig import ControlInterface, InputParameter, Ruckig, Trajectory
 
-from robot.braking import stop_position
+from robot.braking import stop_position, unsafe_axes
 
 
 def test_stop_position_matches_ruckig_velocity_interface_braking():
@@ -23,3 +23,29 @@ def test_stop_position_matches_ruckig_velocity_interface_braking():
         expected = traj.at_time(traj.duration)[0][0]
         ours = stop_position(np.zeros(1), np.array([v]), np.array([a]), np.array([A]), np.array([J]))
         assert abs(ours[0] - expected) < 1e-9
+
+
+def test_the_per_tick_check_flags_exactly_the_axes_whose_braking_leaves_the_limits():
+    """unsafe_axes (plain floats, used every tick) agrees with Ruckig's braking: an axis is
+    flagged iff its rest position is past a limit."""
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        n = 8
+        A, J = rng.uniform(1, 10, n), rng.uniform(5, 200, n)
+        v, a = rng.uniform(-2, 2, n), rng.uniform(-A, A)
+        rest = np.empty(n)
+        for i in range(n):
+            inp = InputParameter(1)
+            inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v[i]], [a[i]]
+            inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [A[i]], [J[i]]
+            inp.control_interface = ControlInterface.Velocity
+            inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+            traj = Trajectory(1)
+            Ruckig(1).calculate(inp, traj)
+            rest[i] = traj.at_time(traj.duration)[0][0]
+        lo, hi = rng.uniform(-0.5, 0.0, n), rng.uniform(0.0, 0.5, n)
+        expected = np.nonzero((rest > hi + 1e-9) | (rest < lo - 1e-9))[0].tolist()
+        borderline = np.nonzero((np.abs(rest - hi) < 1e-9) | (np.abs(rest - lo) < 1e-9))[0]
+        got = unsafe_axes([0.0] * n, v.tolist(), a.tolist(), A.tolist(), J.tolist(),
+                          lo.tolist(), hi.tolist())
+        assert [i for i in got if i not in borderline] == expected
