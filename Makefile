@@ -17,14 +17,16 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/gesturearm teleop --out out/teleop
 
-# The default models are trained once, in parallel, into the tests' cache (tests that need
-# them would otherwise train the same one on two workers at once). CPU-bound tests then run
-# on every core (pytest-xdist, a test file per worker so module fixtures are built once);
-# the ones that time processes and networks on the wall clock (marked serial) run
-# afterwards on an otherwise idle machine.
+# The default models ship in perception/models/; `gesturearm models` loads them into the
+# tests' cache, training only those the shipped ones do not cover (after a format change),
+# once, in parallel (tests that need them would otherwise train the same one on two
+# workers at once). CPU-bound tests then run on every core (pytest-xdist; a test file is
+# one group, so module fixtures are built once, unless a test names its own group: see
+# tests/conftest.py); the ones that time processes and networks on the wall clock (marked
+# serial) run afterwards on an otherwise idle machine.
 test: $(STAMP)
 	GESTUREARM_CACHE=$${GESTUREARM_CACHE:-$(CURDIR)/.pytest_cache/gesturearm} $(BIN)/gesturearm models
-	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not serial"
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup -m "not serial"
 	$(BIN)/python -m pytest -q -m serial
 
 lint: $(STAMP)

@@ -1,7 +1,12 @@
-"""The default models (posture, assembly, five-state): trained on synthetic data on first use, then cached.
+"""The default models (posture, assembly, five-state): shipped, or trained on synthetic data on first use, then cached.
 
-The cache lives in `$GESTUREARM_CACHE` (default `~/.cache/gesturearm`), one file
-per model format, so an upgrade retrains instead of loading an old pickle.
+The package ships the three trained by this code (`perception/models/`, made by
+`gesturearm models --retrain --into perception/models`): a fresh install runs
+the demo and the tests without minutes of training first. A model is looked up
+in the cache `$GESTUREARM_CACHE` (default `~/.cache/gesturearm`), then among the
+shipped ones, and trained (and cached) when neither has it. Files are named by
+model format and render version, so a change retrains instead of loading an old
+pickle (and a test fails until the shipped ones are made again).
 """
 
 from __future__ import annotations
@@ -17,19 +22,47 @@ from perception.posture import MODEL_FORMAT, PostureClassifier
 from perception.scene import RENDER_VERSION
 
 
+SHIPPED_DIR = Path(__file__).resolve().parent / "models"
+
+
 def cache_dir() -> Path:
     """Where trained default models are kept."""
     return Path(os.environ.get("GESTUREARM_CACHE", Path.home() / ".cache" / "gesturearm"))
 
 
+def _use_shipped() -> bool:
+    """False while `gesturearm models --retrain` makes them (inherited by its workers)."""
+    return os.environ.get("GESTUREARM_SHIPPED_MODELS", "1") != "0"
+
+
+FIVE_STATE_VERSION = 2  # bump when the training data or the classifier's inputs change
+
+
+def model_file(name: str) -> str:
+    """The file name of default model `name` (posture, assembly, five-state) of this code."""
+    if name == "posture":
+        return f"posture_shape_svm_v{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
+    if name == "assembly":
+        from perception.assembly_depth import TopView
+        from perception.assembly_hmm import FEATURE_VERSION
+
+        return f"assembly_hmm_v{FEATURE_VERSION}_{TopView().resolution}_r{RENDER_VERSION}.joblib"
+    if name == "five-state":
+        return f"five_state_depth_v{FIVE_STATE_VERSION}_r{RENDER_VERSION}.joblib"
+    raise ValueError(f"unknown model {name!r}")
+
+
 def posture_model_path() -> Path:
-    """The default posture model's cache file (for a process that loads it by path)."""
-    return cache_dir() / f"posture_shape_svm_v{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
+    """The default posture model's file (for a process that loads it by path): the cached
+    one, else the shipped one."""
+    cached = cache_dir() / model_file("posture")
+    shipped = SHIPPED_DIR / cached.name
+    return shipped if not cached.is_file() and shipped.is_file() and _use_shipped() else cached
 
 
 def default_posture_model(operators: int = 8, frames: int = 30) -> PostureClassifier:
     """Load the cached default `shape_svm` model, or train and cache it (~10 s)."""
-    path = posture_model_path()
+    path = cache_dir() / model_file("posture")
 
     def train():
         crops = []
@@ -80,11 +113,8 @@ def default_assembly_model(operators: int = 6, repeats: int = 2):
         return clf
 
     return _cached_or_trained(
-        cache_dir() / f"assembly_hmm_v{FEATURE_VERSION}_{view.resolution}_r{RENDER_VERSION}.joblib",
+        cache_dir() / model_file("assembly"),
         "feature_version", FEATURE_VERSION, "assembly", "rendered top-view operators", train)
-
-
-FIVE_STATE_VERSION = 2  # bump when the training data or the classifier's inputs change
 
 
 def default_five_state_model(operators: int = 10):
@@ -109,7 +139,7 @@ def default_five_state_model(operators: int = 10):
                               "particle-filter angles, 4 gestures + steering each"}
         return clf
 
-    path = cache_dir() / f"five_state_depth_v{FIVE_STATE_VERSION}_r{RENDER_VERSION}.joblib"
+    path = cache_dir() / model_file("five-state")
     return _cached_or_trained(path, "version", FIVE_STATE_VERSION, "five-state gesture",
                               "rendered operators", train)
 
@@ -125,6 +155,8 @@ def _load_or_train(path: Path, load, store, what: str, data: str, train):
     model once: the first takes a lock beside the file, the others wait for it and load
     what it stored."""
     obj = load(path)
+    if obj is None and _use_shipped():
+        obj = load(SHIPPED_DIR / path.name)
     if obj is not None:
         return obj
     with _lock(path):

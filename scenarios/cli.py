@@ -40,15 +40,24 @@ def _bench(args: argparse.Namespace) -> int:
 def _models(args: argparse.Namespace) -> int:
     import os
 
-    from perception.model_cache import DEFAULT_MODELS, cache_dir, warm
+    from perception.model_cache import DEFAULT_MODELS, cache_dir, model_file, warm
 
     names = args.only.split(",") if args.only else list(DEFAULT_MODELS)
-    try:
-        done = warm(names, jobs=args.jobs or os.cpu_count() or 1)
-    except ValueError as exc:
-        raise GesturearmError(str(exc)) from exc
+    unknown = [n for n in names if n not in DEFAULT_MODELS]
+    if unknown:
+        raise GesturearmError(f"unknown model(s) {unknown}; available: {sorted(DEFAULT_MODELS)}")
+    if args.into and not args.retrain:
+        raise GesturearmError("--into goes with --retrain")
+    if args.retrain:
+        # train afresh: neither the cache nor the shipped models; the workers inherit this
+        if args.into:
+            os.environ["GESTUREARM_CACHE"] = str(Path(args.into).resolve())
+        os.environ["GESTUREARM_SHIPPED_MODELS"] = "0"
+        for name in names:
+            (cache_dir() / model_file(name)).unlink(missing_ok=True)
+    done = warm(names, jobs=args.jobs or os.cpu_count() or 1)
     for name, kind in done.items():
-        print(f"{name}: {kind} in {cache_dir()}")
+        print(f"{name}: {kind} ({model_file(name)})")
     return 0
 
 
@@ -91,10 +100,16 @@ def build_parser() -> argparse.ArgumentParser:
     models = sub.add_parser(
         "models", help="train the default models into the cache (or check they are there)",
         description="The commands that need the default posture, five-state and assembly "
-        "models train them on synthetic data the first time (minutes) and cache them in "
-        "$GESTUREARM_CACHE (default ~/.cache/gesturearm). This trains the missing ones now, "
-        "in parallel; processes that need a model being trained wait for it.",
+        "models find them in $GESTUREARM_CACHE (default ~/.cache/gesturearm), or else among "
+        "the ones shipped in perception/models/, or else train them on synthetic data "
+        "(minutes) and cache them. This loads them, training the missing ones now, in "
+        "parallel; processes that need a model being trained wait for it. --retrain makes "
+        "them afresh (`--retrain --into perception/models` remakes the shipped ones).",
     )
+    models.add_argument("--retrain", action="store_true",
+                        help="train afresh, ignoring the cached and the shipped models")
+    models.add_argument("--into", default="",
+                        help="with --retrain: write the models to this folder instead of the cache")
     models.add_argument("--only", default="",
                         help="comma-separated subset of posture,assembly,five-state (default: all)")
     models.add_argument("--jobs", type=int, default=0,

@@ -15,6 +15,16 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 os.environ.setdefault("GESTUREARM_CACHE", str(ROOT / ".pytest_cache" / "gesturearm"))
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """`make test` distributes by xdist group (--dist loadgroup): a test module is one group
+    (its module fixtures are built once, on one worker), unless a test names its own group
+    (a long test split in parts that may run side by side)."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
 @pytest.fixture(scope="session")
 def arm():
     from robot.model import ArmModel

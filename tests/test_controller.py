@@ -112,15 +112,21 @@ def test_workspace_clamp_keeps_the_tcp_in_the_box(arm):
     assert z >= cfg.safety.workspace.lo[2] - 1e-3
 
 
+STRESS_SEEDS = (1234, 1235, 1236, 1237)  # 4 x 2.5 = 10 simulated minutes
+
+
 @pytest.mark.slow
-def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm):
+@pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.xdist_group(f"stress-{s}"))
+                                  for s in STRESS_SEEDS])
+def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm, seed):
     """Random reachable, unreachable, NaN and out-of-box targets, gaps, holds and far moves
-    for 10 simulated minutes at 1 kHz: the commanded trajectory never breaks a position,
+    for 10 simulated minutes at 1 kHz, in four runs of fixed seeds (each its own xdist
+    group: they run on every core): the commanded trajectory never breaks a position,
     velocity, acceleration or jerk limit (checked by finite differences) and is always finite."""
-    rng = np.random.default_rng(1234)
+    rng = np.random.default_rng(seed)
     cfg = ControllerConfig()
     ctl = Controller(arm, arm.q_home(), cfg)
-    n = 600_000
+    n = 600_000 // len(STRESS_SEEDS)
     Q = np.empty((n, 7))
     DQ = np.empty((n, 7))
     DDQ = np.empty((n, 7))

@@ -54,3 +54,18 @@ def test_a_model_of_another_version_is_retrained(tmp_path):
 def test_unknown_model_names_are_refused():
     with pytest.raises(ValueError, match="unknown model"):
         model_cache.warm(["posture", "nonsense"])
+
+
+def test_with_an_empty_cache_every_default_model_comes_from_the_shipped_ones(tmp_path, monkeypatch,
+                                                                          capsys):
+    """The shipped models are this code's (file names carry the model format and render
+    version: remake them with `gesturearm models --retrain --into perception/models`), and a
+    fresh install loads them instead of training."""
+    monkeypatch.setenv("GESTUREARM_CACHE", str(tmp_path))
+    monkeypatch.delenv("GESTUREARM_SHIPPED_MODELS", raising=False)
+    for name, load in model_cache.DEFAULT_MODELS.items():
+        shipped = model_cache.SHIPPED_DIR / model_cache.model_file(name)
+        assert shipped.is_file(), f"{shipped} is missing: remake the shipped models"
+        assert load() is not None
+    assert "training" not in capsys.readouterr().err
+    assert model_cache.posture_model_path().parent == model_cache.SHIPPED_DIR
