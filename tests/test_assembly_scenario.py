@@ -72,16 +72,21 @@ def test_the_dropped_part_is_fetched_again(runs):
         assert res.drops and res.refetches >= 1, pol
 
 
-def test_anticipation_shortens_the_cycle_on_the_same_operator():
-    """The robot side alone (the operator's own time line as AssemblyStep): one clean cycle;
-    the anticipative robot has the third part ready while the reactive one waits to be asked.
+@pytest.fixture(scope="module")
+def clean_runs():
+    """The robot side alone (the operator's own time line as AssemblyStep): two clean
+    cycles of the same operator for each policy."""
+    return {p: run(AssemblyConfig(cycles=2, policy=p, deviations=False, perception="truth"),
+                   None) for p in ("anticipative", "reactive")}
+
+
+def test_anticipation_shortens_the_cycle_on_the_same_operator(clean_runs):
+    """The anticipative robot has the parts ready while the reactive one waits to be asked.
     Both meet the same operator: its own work (the cycle less its waits) is the same, and
     no policy can beat the bound that work sets."""
     from scenarios.assembly_report import compare, run_metrics
 
-    m = {p: run_metrics(run(AssemblyConfig(cycles=1, policy=p, deviations=False,
-                                           perception="truth"), None))
-         for p in ("anticipative", "reactive")}
+    m = {p: run_metrics(res) for p, res in clean_runs.items()}
     a, r = m["anticipative"], m["reactive"]
     assert not a["timed_out"] and not r["timed_out"]
     assert a["operator_idle_s"]["mean"] < r["operator_idle_s"]["mean"] - 1.0
@@ -93,7 +98,7 @@ def test_anticipation_shortens_the_cycle_on_the_same_operator():
     assert 0 < cmp["cycle_time_reduction"] <= cmp["cycle_time_reduction_bound"] + 0.01, cmp
 
 
-def test_the_arm_keeps_off_the_tray_the_box_sweep_passes_while_the_operator_uses_it():
+def test_the_arm_keeps_off_the_tray_the_box_sweep_passes_while_the_operator_uses_it(clean_runs):
     """The box lies beyond the left tray: the hose's way into it (G5) passes where the arm
     puts the next cycle's second part. Two clean cycles, the robot side alone: wherever the
     arm really is (forward kinematics of its commanded joints, every tick) while the
@@ -104,8 +109,7 @@ def test_the_arm_keeps_off_the_tray_the_box_sweep_passes_while_the_operator_uses
     from robot.handover import HandoverGeometry
     from robot.model import ArmModel
 
-    res = run(AssemblyConfig(cycles=2, policy="anticipative", deviations=False,
-                             perception="truth"), None)
+    res = clean_runs["anticipative"]
     assert not res.timed_out and len(res.operator.run.cycle_ends) == 2
     arm, dt = ArmModel(), 0.001
     tray = np.array(HandoverGeometry.default().slots["left"][:2])
