@@ -33,31 +33,27 @@ class TofNoise:
 
 def apply_noise(depth: np.ndarray, cos_i: np.ndarray, noise: TofNoise,
                 rng: np.random.Generator) -> np.ndarray:
-    """A noisy copy of a clean depth image (0 = no reading stays 0). Float32; random
-    numbers are drawn per pixel for the depth noise only."""
-    clean = np.asarray(depth, dtype=np.float32)
-    d = clean.copy()
-    valid = clean > 0
-    if noise.sigma_1m > 0:  # sigma grows with z^2; pixels with no reading (z = 0) stay 0
-        d += np.float32(noise.sigma_1m) * clean * clean * rng.standard_normal(
-            d.shape, dtype=np.float32)
+    """A noisy copy of a clean depth image (0 = no reading stays 0)."""
+    d = depth.astype(np.float32).copy()
+    valid = d > 0
+    if noise.sigma_1m > 0:
+        d[valid] += (noise.sigma_1m * d[valid] ** 2 * rng.standard_normal(np.count_nonzero(valid))
+                     ).astype(np.float32)
     if noise.flying_fraction > 0:
-        big = np.where(valid, clean, np.float32(50.0))  # background (no return) counts as far
+        big = np.where(valid, depth, 50.0)  # background (no return) counts as far
         edge = np.zeros_like(valid)
         other = np.zeros_like(d)
-        up, down, left, right = np.s_[1:, :], np.s_[:-1, :], np.s_[:, 1:], np.s_[:, :-1]
-        for px, nb in ((up, down), (down, up), (left, right), (right, left)):  # 4 neighbours
-            near_side = ((big[nb] - big[px]) > noise.edge_m) & valid[px]  # of an edge
-            edge[px] |= near_side
-            np.copyto(other[px], np.minimum(big[nb], big[px] + np.float32(1.0)), where=near_side)
-        e = np.flatnonzero(edge)  # few: draw for these only
-        fly = e[rng.random(len(e), dtype=np.float32) < noise.flying_fraction]
-        df, of = d.ravel(), other.ravel()
-        df[fly] += rng.random(len(fly), dtype=np.float32) * (of[fly] - df[fly])  # in between
-    if noise.dropout > 0:  # as many as a per-pixel coin would drop, at random pixels
-        lost = rng.integers(0, d.size, rng.binomial(d.size, noise.dropout))
-        d.ravel()[lost] = 0
+        for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
+            nb = np.roll(big, shift, axis=axis)
+            jump = (nb - big) > noise.edge_m  # this pixel is the near side of an edge
+            edge |= jump & valid
+            other = np.where(jump & valid, np.minimum(nb, big + 1.0), other)
+        fly = edge & (rng.random(d.shape) < noise.flying_fraction)
+        mix = rng.random(np.count_nonzero(fly)).astype(np.float32)
+        d[fly] = d[fly] + mix * (other[fly] - d[fly])
+    if noise.dropout > 0:
+        d[rng.random(d.shape) < noise.dropout] = 0
     if noise.min_cos_incidence > 0:
         d[valid & (cos_i < noise.min_cos_incidence)] = 0
-    np.maximum(d, 0, out=d)
+    d[d < 0] = 0
     return d

@@ -41,8 +41,8 @@ def intrinsics_for(resolution: str) -> Intrinsics:
 
 
 # Bump when rendered images change: the default models are trained on them, and their cache
-# files carry this number. 2: box faces shaded by their own normals (were scrambled).
-RENDER_VERSION = 2
+# files carry this number. Next (2): box faces shaded by their own normals (raycast._hit_box).
+RENDER_VERSION = 1
 
 @dataclass
 class Camera:
