@@ -1,4 +1,4 @@
-"""The default models (posture, assembly, five-state): shipped, or trained on synthetic data on first use, then cached.
+"""The default models (posture, assembly, five-state): shipped, else trained on first use.
 
 The package ships the three trained by this code (`perception/models/`, made by
 `gesturearm models --retrain --into perception/models`): a fresh install runs
@@ -20,7 +20,6 @@ from pathlib import Path
 from perception.datasets import tracked_crops
 from perception.posture import MODEL_FORMAT, PostureClassifier
 from perception.scene import RENDER_VERSION
-
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "models"
 

@@ -115,7 +115,8 @@ def _dot(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
     return x * v[0] + y * v[1] + v[2]
 
 
-def _hit_sphere(x: np.ndarray, y: np.ndarray, dd: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+def _hit_sphere(x: np.ndarray, y: np.ndarray, dd: np.ndarray, c: np.ndarray, r: float
+                ) -> np.ndarray:
     """Ray parameter t of the first hit of rays (x, y, 1) from the origin (inf: none)."""
     b = _dot(x, y, c)
     disc = b * b - dd * (c @ c - r * r)
@@ -234,7 +235,8 @@ def render_layer(prims: list[Primitive], k: Intrinsics, rays: np.ndarray | None 
         else:
             x, y = xs[None, u0:u1], ys[v0:v1, None]
             dd = x * x + y * y + 1.0
-            t = _hit_sphere(x, y, dd, p.c, p.r) if isinstance(p, Sphere) else _hit_capsule(x, y, dd, p)
+            t = (_hit_sphere(x, y, dd, p.c, p.r) if isinstance(p, Sphere)
+                 else _hit_capsule(x, y, dd, p))
         z = t  # rays have z = 1, so t is the depth along the axis
         zb = depth[v0:v1, u0:u1]
         closer = z < zb

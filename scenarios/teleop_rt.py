@@ -42,8 +42,11 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
 
 def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None) -> dict:
     """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits)."""
-    from perception.model_cache import (default_five_state_model, default_posture_model,
-                                        posture_model_path)
+    from perception.model_cache import (
+        default_five_state_model,
+        default_posture_model,
+        posture_model_path,
+    )
     from scenarios.teleop import _stop_times
 
     out_dir.mkdir(parents=True, exist_ok=True)

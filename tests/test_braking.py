@@ -36,7 +36,8 @@ def test_the_per_tick_check_flags_exactly_the_axes_whose_braking_leaves_the_limi
         rest = np.empty(n)
         for i in range(n):
             inp = InputParameter(1)
-            inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v[i]], [a[i]]
+            inp.current_position = [0.0]
+            inp.current_velocity, inp.current_acceleration = [v[i]], [a[i]]
             inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [A[i]], [J[i]]
             inp.control_interface = ControlInterface.Velocity
             inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
