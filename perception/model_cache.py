@@ -186,13 +186,18 @@ DEFAULT_MODELS = {"posture": default_posture_model, "assembly": default_assembly
                   "five-state": default_five_state_model}
 
 
+def check_names(names: list[str]) -> None:
+    """Raise ValueError naming the unknown ones among `names` and the known ones."""
+    unknown = [n for n in names if n not in DEFAULT_MODELS]
+    if unknown:
+        raise ValueError(f"unknown model(s) {unknown}; available: {sorted(DEFAULT_MODELS)}")
+
+
 def warm(names: list[str] | None = None, jobs: int = 1) -> dict[str, str]:
     """Train (or just load) the default models `names` (default: all), `jobs` processes at
     a time; returns name -> the class of the model now in the cache."""
     names = list(DEFAULT_MODELS) if names is None else names
-    unknown = [n for n in names if n not in DEFAULT_MODELS]
-    if unknown:
-        raise ValueError(f"unknown model(s) {unknown}; available: {sorted(DEFAULT_MODELS)}")
+    check_names(names)
     if jobs <= 1 or len(names) <= 1:
         return {n: _warm_one(n) for n in names}
     from concurrent.futures import ProcessPoolExecutor

@@ -44,6 +44,7 @@ def intrinsics_for(resolution: str) -> Intrinsics:
 # files carry this number. Next (2): box faces shaded by their own normals (raycast._hit_box).
 RENDER_VERSION = 1
 
+
 @dataclass
 class Camera:
     """A camera: intrinsics and pose."""

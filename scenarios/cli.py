@@ -40,12 +40,13 @@ def _bench(args: argparse.Namespace) -> int:
 def _models(args: argparse.Namespace) -> int:
     import os
 
-    from perception.model_cache import DEFAULT_MODELS, cache_dir, model_file, warm
+    from perception.model_cache import DEFAULT_MODELS, cache_dir, check_names, model_file, warm
 
     names = args.only.split(",") if args.only else list(DEFAULT_MODELS)
-    unknown = [n for n in names if n not in DEFAULT_MODELS]
-    if unknown:
-        raise GesturearmError(f"unknown model(s) {unknown}; available: {sorted(DEFAULT_MODELS)}")
+    try:
+        check_names(names)
+    except ValueError as exc:
+        raise GesturearmError(str(exc)) from exc
     if args.into and not args.retrain:
         raise GesturearmError("--into goes with --retrain")
     if args.retrain:

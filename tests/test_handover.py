@@ -85,4 +85,3 @@ def test_a_part_picked_ahead_waits_at_the_feeder_until_its_slot_is_free(cell_rob
     r.take("right")  # the operator takes the old part
     assert clock.until_done() == "done"
     assert r.slot_parts["right"] == part
-
