@@ -146,30 +146,49 @@ def bridge_components(graph: BodyGraph, root: int, max_gap_m: float = 0.25,
     if n_c < 2:
         return graph
     sizes = np.bincount(comp, minlength=n_c)
+    order = np.argsort(comp, kind="stable")  # the nodes of part c: order[first[c]:first[c + 1]]
+    first = np.concatenate([[0], np.cumsum(sizes)])
     joined = np.zeros(n_c, bool)
-    joined[comp[root]] = True
+    pending = [c for c in range(n_c) if c != comp[root] and sizes[c] >= min_size]
+    if not pending:
+        return graph
+    waiting = np.concatenate([order[first[c]:first[c + 1]] for c in pending])
+    # per node of a waiting part: its nearest joined node so far and how far it is
+    near_d = np.full(graph.n, np.inf)
+    near_j = np.full(graph.n, -1, dtype=np.int64)
+
+    def join(c: int) -> None:
+        """Part c joins: the waiting nodes measure themselves against it (one k-d tree per
+        part, once, instead of a tree of everything joined at every step)."""
+        nonlocal waiting
+        joined[c] = True
+        waiting = waiting[~joined[comp[waiting]]]
+        if len(waiting) == 0:
+            return
+        nodes = order[first[c]:first[c + 1]]
+        d, j = cKDTree(graph.points[nodes]).query(graph.points[waiting], k=1)
+        closer = d < near_d[waiting]
+        near_d[waiting[closer]] = d[closer]
+        near_j[waiting[closer]] = nodes[j[closer]]
+
+    join(int(comp[root]))
     src, dst, w = [], [], []
-    pending = [c for c in range(n_c) if not joined[c] and sizes[c] >= min_size]
     while pending:
-        tree = cKDTree(graph.points[joined[comp]])
-        in_idx = np.nonzero(joined[comp])[0]
-        best = None
-        for c in pending:
-            nodes = np.nonzero(comp == c)[0]
-            dist, j = tree.query(graph.points[nodes], k=1)
-            if best is None or dist.min() < best[0]:
-                best = (float(dist.min()), c, nodes, dist, j)
-        gap, c, nodes, dist, j = best
+        gaps = [float(near_d[order[first[c]:first[c + 1]]].min()) for c in pending]
+        i = int(np.argmin(gaps))
+        gap, c = gaps[i], pending[i]
         if gap > max_gap_m:
             break
+        nodes = order[first[c]:first[c + 1]]
+        dist = near_d[nodes]
         # every node about as near as the nearest gets its edge: one edge would route all
         # paths through one point (the head joined at one shoulder only)
         near = np.nonzero(dist < gap + 0.03)[0]
         src += nodes[near].tolist()
-        dst += in_idx[j[near]].tolist()
+        dst += near_j[nodes[near]].tolist()
         w += np.maximum(dist[near], 1e-6).tolist()
-        joined[c] = True
-        pending.remove(c)
+        pending.pop(i)
+        join(c)
     if not src:
         return graph
     m = graph.matrix.tocoo()
