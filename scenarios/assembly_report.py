@@ -128,18 +128,21 @@ def run_metrics(res: RunResult) -> dict:
 
 
 def compare(metrics: dict) -> dict:
-    """Anticipative against reactive on the same operators."""
+    """Anticipative against reactive on the same operators: over the cycles both runs have
+    (cycle i of either run is the same operator)."""
     a, r = metrics.get("anticipative"), metrics.get("reactive")
     if not a or not r or not a["cycle_time_s"]["mean"] or not r["cycle_time_s"]["mean"]:
         return {}
-    gain = 1.0 - a["cycle_time_s"]["mean"] / r["cycle_time_s"]["mean"]
-    steady = [1.0 - x / y for x, y in zip(a["cycle_time_s"]["per_cycle"][1:],
-                                          r["cycle_time_s"]["per_cycle"][1:])]
+    n = min(len(a["cycle_time_s"]["per_cycle"]), len(r["cycle_time_s"]["per_cycle"]))
+    ta = np.array(a["cycle_time_s"]["per_cycle"][:n])
+    tr = np.array(r["cycle_time_s"]["per_cycle"][:n])
+    gain = 1.0 - float(ta.mean()) / float(tr.mean())
+    steady = [1.0 - x / y for x, y in zip(ta[1:], tr[1:])]
     ca, cr = a["clean_cycles"]["cycle_time_s"], r["clean_cycles"]["cycle_time_s"]
     # the operator's own work (the cycle less its waits for parts) bounds every policy: a
     # robot that never kept the operator waiting could not be shorter than this
-    work = np.array(r["cycle_time_s"]["per_cycle"]) - np.array(r["operator_idle_s"]["per_cycle"])
-    bound = 1.0 - float(work.mean()) / r["cycle_time_s"]["mean"]
+    work = tr - np.array(r["operator_idle_s"]["per_cycle"][:n])
+    bound = 1.0 - float(work.mean()) / float(tr.mean())
     return {"cycle_time_reduction": round(gain, 3),
             "cycle_time_reduction_bound": round(bound, 3),
             "operator_work_s": round(float(work.mean()), 3),
