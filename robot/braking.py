@@ -54,12 +54,31 @@ def stop_position(
     return np.array([rest_position(*x) for x in zip(p, v, a, a_max, j_max)], dtype=float)
 
 
+def rest_reach(v: float, a: float, a_max: float, j_max: float) -> float:
+    """An upper bound on |rest_position - p| that costs a few float operations.
+
+    While braking, the speed never exceeds vm = |v| + a^2 / (2 j_max) (what the axis
+    gains while its acceleration is ramped away) and the stop takes at most
+    (|a| + 2 a_max) / j_max for the two ramps plus vm / a_max at the peak deceleration,
+    so the axis travels at most vm times that time.
+    """
+    vm = abs(v) + a * a / (2.0 * j_max)
+    return vm * ((abs(a) + 2.0 * a_max) / j_max + vm / a_max)
+
+
 def unsafe_axes(p: list[float], v: list[float], a: list[float], a_max: list[float],
                 j_max: list[float], lo: list[float], hi: list[float]) -> list[int]:
-    """Indices of the axes whose `rest_position` lies outside [lo, hi]."""
+    """Indices of the axes whose `rest_position` lies outside [lo, hi].
+
+    An axis whose `rest_reach` keeps it inside needs no exact braking profile (most
+    axes on most ticks: an arm seldom moves near its limits).
+    """
     out = []
-    for i, x in enumerate(zip(p, v, a, a_max, j_max)):
-        rest = rest_position(*x)
+    for i, (pi, vi, ai, A, J) in enumerate(zip(p, v, a, a_max, j_max)):
+        reach = rest_reach(vi, ai, A, J)
+        if lo[i] <= pi - reach and pi + reach <= hi[i]:
+            continue
+        rest = rest_position(pi, vi, ai, A, J)
         if rest > hi[i] or rest < lo[i]:
             out.append(i)
     return out

@@ -97,6 +97,9 @@ class Controller:
         self._move_goal: np.ndarray | None = None
         self._target_from: pin.SE3 | None = None
         self._target_period_ns = 0
+        self._target_turn = np.zeros(3)  # log3 of the rotation from _target_from to target
+        # the 8-DoF reference handed to Ruckig each tick (7 joints + gripper), reused
+        self._ref8 = np.zeros((3, 8))
 
     # -- inputs ----------------------------------------------------------------------------
     def set_target(self, p_world, quat_xyzw, stamp_ns: int) -> None:
@@ -127,6 +130,7 @@ class Controller:
             self._target_from = self._interpolated(stamp_ns)
             self._target_period_ns = int(min(max(stamp_ns - self.target_stamp_ns, 1_000_000),
                                              100_000_000))
+            self._target_turn = pin.log3(self._target_from.rotation.T @ target.rotation)
         else:
             self._target_from, self._target_period_ns = target, 0
         self.target, self.target_stamp_ns, self.mode = target, int(stamp_ns), Mode.SERVO
@@ -169,10 +173,10 @@ class Controller:
             if state.finished:
                 self.mode = Mode.HOLD
         elif self.mode is Mode.SERVO:
-            state = self.traj.update(
-                np.append(self.q_ref, self.finger_target), np.append(self.dq_ref, 0.0),
-                np.append(self.ddq_ref, 0.0),
-            )
+            ref = self._ref8
+            ref[0, :7], ref[0, 7] = self.q_ref, self.finger_target
+            ref[1, :7], ref[2, :7] = self.dq_ref, self.ddq_ref  # the gripper's stay 0
+            state = self.traj.update(ref[0], ref[1], ref[2])
         else:
             state = self._hold_update()
             status = Status.STALE_INPUT if status is Status.STALE_INPUT else Status.HOLD
@@ -206,7 +210,7 @@ class Controller:
             return self.target
         a = max(a, 0.0)
         f, t = self._target_from, self.target
-        rot = f.rotation @ pin.exp3(a * pin.log3(f.rotation.T @ t.rotation))
+        rot = f.rotation @ pin.exp3(a * self._target_turn)
         return pin.SE3(rot, f.translation + a * (t.translation - f.translation))
 
     def _servo(self, now_ns: int) -> Status:

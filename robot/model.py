@@ -95,4 +95,7 @@ class ArmModel:
     def clip(self, q: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """`q` clipped into the limits shrunk by `margin` [rad]."""
         # minimum/maximum: np.clip costs several times more on a 7-vector (control tick)
-        return np.minimum(np.maximum(q, self.limits.q_min + margin), self.limits.q_max - margin)
+        lim = self.limits
+        if margin == 0.0:
+            return np.minimum(np.maximum(q, lim.q_min), lim.q_max)
+        return np.minimum(np.maximum(q, lim.q_min + margin), lim.q_max - margin)

@@ -40,8 +40,13 @@ class Workspace:
 
     def clamp(self, p_world: np.ndarray) -> tuple[np.ndarray, bool]:
         """The nearest point inside the box, and whether `p_world` was outside."""
-        clamped = np.minimum(np.maximum(p_world, self.lo), self.hi)
-        return clamped, bool((clamped != p_world).any())
+        # plain floats: numpy calls on a 3-vector cost more (control tick)
+        x, y, z = p_world.tolist()
+        (lx, ly, lz), (hx, hy, hz) = self.lo, self.hi
+        c = (min(max(x, lx), hx), min(max(y, ly), hy), min(max(z, lz), hz))
+        if c == (x, y, z):
+            return p_world, False
+        return np.array(c), True
 
 
 @dataclass(frozen=True)

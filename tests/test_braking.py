@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from ruckig import ControlInterface, InputParameter, Ruckig, Trajectory
 
-from robot.braking import stop_position, unsafe_axes
+from robot.braking import rest_reach, stop_position, unsafe_axes
 
 
 def test_stop_position_matches_ruckig_velocity_interface_braking():
@@ -23,6 +23,25 @@ def test_stop_position_matches_ruckig_velocity_interface_braking():
         expected = traj.at_time(traj.duration)[0][0]
         ours = stop_position(np.zeros(1), np.array([v]), np.array([a]), np.array([A]), np.array([J]))
         assert abs(ours[0] - expected) < 1e-9
+
+
+def test_the_cheap_reach_bounds_the_travel_of_ruckigs_braking():
+    """rest_reach (the per-tick screen) is never less than how far Ruckig's own braking
+    trajectory goes, including at rest, at the acceleration limit and at tiny speeds."""
+    rng = np.random.default_rng(2)
+    for k in range(2000):
+        A, J = rng.uniform(0.5, 20), rng.uniform(2, 500)
+        v = (rng.uniform(-3, 3), 0.0, 1e-9, -1e-6)[k % 4]
+        a = (rng.uniform(-A, A), A, -A, 0.0)[(k // 4) % 4]
+        inp = InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v], [a]
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [A], [J]
+        inp.control_interface = ControlInterface.Velocity
+        inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+        traj = Trajectory(1)
+        Ruckig(1).calculate(inp, traj)
+        travel = abs(traj.at_time(traj.duration)[0][0])
+        assert travel <= rest_reach(v, a, A, J) + 1e-12, (v, a, A, J)
 
 
 def test_the_per_tick_check_flags_exactly_the_axes_whose_braking_leaves_the_limits():
