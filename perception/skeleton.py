@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.arm_angles import arm_angles, torso_frame
+from perception.arm_angles import arm_angles_batch, torso_frame, torso_frames
 from perception.errors import PerceptionError
 
 JOINTS = ("hip_center", "spine", "shoulder_center", "head", "shoulder_left", "elbow_left",
@@ -39,19 +39,16 @@ class Segment:
 
 def skeleton_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
     """(frames, 14): left arm angles, right arm angles, left and right hand (normalised)."""
-    out = np.zeros((len(joints), 14))
-    for i, f in enumerate(joints):
-        R = torso_frame(f[J["shoulder_left"]], f[J["shoulder_right"]], up)
-        width = max(np.linalg.norm(f[J["shoulder_left"]] - f[J["shoulder_right"]]), 0.05)
-        centre = f[J["shoulder_center"]]
-        row = []
-        for side in ("left", "right"):
-            row.extend(arm_angles(f[J[f"shoulder_{side}"]], f[J[f"elbow_{side}"]],
-                                  f[J[f"wrist_{side}"]], R, side))
-        for side in ("left", "right"):
-            row.extend(R.T @ (f[J[f"hand_{side}"]] - centre) / width)
-        out[i] = row
-    return out
+    joints = np.asarray(joints, dtype=float)
+    sl, sr = joints[:, J["shoulder_left"]], joints[:, J["shoulder_right"]]
+    R = torso_frames(sl, sr, up)
+    width = np.maximum(np.linalg.norm(sl - sr, axis=1), 0.05)[:, None]
+    centre = joints[:, J["shoulder_center"]]
+    cols = [arm_angles_batch(joints[:, J[f"shoulder_{side}"]], joints[:, J[f"elbow_{side}"]],
+                             joints[:, J[f"wrist_{side}"]], R, side) for side in ("left", "right")]
+    for side in ("left", "right"):  # R^T (hand - centre) / width
+        cols.append(np.einsum("nji,nj->ni", R, joints[:, J[f"hand_{side}"]] - centre) / width)
+    return np.concatenate(cols, axis=1) if len(joints) else np.zeros((0, 14))
 
 
 def body_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:

@@ -13,10 +13,10 @@ from bridge.errors import GesturearmError
 from bridge.transport import add_transport_args, transport_from_args
 
 
-def _progress(it, desc: str):
+def _progress(it, desc: str, unit: str = "img"):
     from tqdm import tqdm
 
-    return tqdm(it, desc=desc, unit="img", file=sys.stderr, leave=False)
+    return tqdm(it, desc=desc, unit=unit, file=sys.stderr, leave=False)
 
 
 def _perception(args: argparse.Namespace) -> int:
@@ -375,7 +375,8 @@ def _train_gestures(args: argparse.Namespace) -> int:
     from perception.gesture_model import GestureModel
 
     recs = read_folder(Path(args.data))
-    model = GestureModel(window_s=args.window).fit(recs, progress=lambda it: _progress(it, "recordings"))
+    model = GestureModel(window_s=args.window).fit(
+        recs, progress=lambda it: _progress(it, "recordings", " rec"))
     model.meta["data"] = str(args.data)
     model.save(Path(args.out))
     print(json.dumps({"model": args.out, "classes": model.classes, **model.meta}))
