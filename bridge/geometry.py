@@ -15,7 +15,8 @@ def ray_plane(origin: np.ndarray, direction: np.ndarray, z: float = 0.0) -> np.n
 
 def polyline_distance(p: np.ndarray, pts: np.ndarray) -> float:
     """Distance [m] from point p (3,), or the nearest of points p (m, 3), to the polyline
-    through pts (n, 3), e.g. an arm's axis."""
+    through pts (n, 3), e.g. an arm's axis.
+    """
     a = pts[:-1]
     ab = pts[1:] - a
     w = np.reshape(p, (-1, 1, 3)) - a  # (m, n - 1, 3)

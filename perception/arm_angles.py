@@ -65,7 +65,8 @@ def torso_frames(shoulder_left: np.ndarray, shoulder_right: np.ndarray,
 def arm_angles_batch(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
                      R_torso: np.ndarray, side: str) -> np.ndarray:
     """`arm_angles` of every frame at once: (n, 3) points and (n, 3, 3) torso rotations in,
-    (n, 4) angles out (a recording's frames without a Python loop over them)."""
+    (n, 4) angles out (a recording's frames without a Python loop over them).
+    """
     s, e, w = (np.asarray(v, dtype=float) for v in (shoulder, elbow, wrist))
     u = np.einsum("nji,nj->ni", R_torso, e - s)  # R^T (e - s)
     f = np.einsum("nji,nj->ni", R_torso, w - e)

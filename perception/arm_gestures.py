@@ -25,6 +25,7 @@ from perception.five_state import ClassLabelFilter, FiveStateClassifier
 from perception.frame import DepthFrame
 from perception.gesture_motion import STATES
 
+
 @dataclass
 class ArmGesturesConfig:
     sides: tuple[str, ...] = ("right",)

@@ -33,7 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.arm_angles import arm_angles
-from perception.arm_from_depth import FOREARM_TO_HAND_CENTRE, UPPER_ARM, body_frame, shoulder_from_head
+from perception.arm_from_depth import (
+    FOREARM_TO_HAND_CENTRE,
+    UPPER_ARM,
+    body_frame,
+    shoulder_from_head,
+)
 from perception.frame import DepthFrame
 
 FOREARM = 0.146  # of the height H

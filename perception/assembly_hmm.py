@@ -74,7 +74,8 @@ class AssemblyClassifier:
 
     def join_or_screw(self, features: np.ndarray, prior_log_odds: float = 0.0) -> tuple[str, float]:
         """For a window the HMMs call G3 or G4: which of the two, and its probability.
-        `prior_log_odds` favours the screw (> 0) or the join (< 0), e.g. the task's order."""
+        `prior_log_odds` favours the screw (> 0) or the join (< 0), e.g. the task's order.
+        """
         p = self.join_screw.p_screw(features)
         lo = np.log(max(p, 1e-9) / max(1 - p, 1e-9)) + prior_log_odds
         p = float(1.0 / (1.0 + np.exp(-lo)))
@@ -82,7 +83,8 @@ class AssemblyClassifier:
 
     def is_gesture(self, label: str, scores: dict[str, float]) -> bool:
         """Whether a window its per-frame log-likelihoods `scores` give to gesture `label` is
-        that gesture at all: above the rejection threshold, and far enough above "none"."""
+        that gesture at all: above the rejection threshold, and far enough above "none".
+        """
         if scores[label] < self.reject_per_frame:
             return False
         margin = getattr(self, "none_margin_per_frame", None)

@@ -15,8 +15,8 @@ from bridge.messages import AssemblyStep, HandState, RobotState
 from perception.assembly_hmm import AssemblyClassifier
 from perception.assembly_online import AssemblyRecognizer, StepEstimate
 from perception.frame import DepthFrame
-from perception.top_tracker import TopViewTracker, assembly_feature
 from perception.pipeline import hand_state
+from perception.top_tracker import TopViewTracker, assembly_feature
 from perception.tracker import TrackResult
 
 SIDES = ("left", "right")

@@ -84,7 +84,8 @@ class AssemblyRecognizer:
     def _scores(self, frames: list[np.ndarray],
                 final: bool = False) -> tuple[str, float, dict[str, float]]:
         """(gesture, confidence, per-frame log-likelihoods) of a window; `final`: the whole
-        gesture (its start looks like rest, so only a whole one must beat "none" clearly)."""
+        gesture (its start looks like rest, so only a whole one must beat "none" clearly).
+        """
         s = self.clf._score(self.clf.km.predict(np.asarray(frames)))
         names = list(s)
         n = len(frames)
@@ -176,7 +177,8 @@ def score_steps(truth: list[tuple[str, float, float]], calls: list[tuple[float, 
                 tol_s: float = 1.5) -> tuple[int, list[float]]:
     """How many true steps (gesture, start, end [s]) the recogniser called done (time,
     gesture) with their gesture, between the start and `tol_s` after the end; each call
-    counts once. Returns the count and each hit's delay after the gesture's end [s]."""
+    counts once. Returns the count and each hit's delay after the gesture's end [s].
+    """
     used: set[int] = set()
     delays = []
     for g, t0, t1 in truth:

@@ -72,7 +72,7 @@ class _Rbf:
 
 
 def _forward(mlp: MLPClassifier, x: np.ndarray) -> np.ndarray:
-    """numpy forward pass of a fitted ReLU MLP with softmax output."""
+    """Numpy forward pass of a fitted ReLU MLP with softmax output."""
     h = x
     for W, b in zip(mlp.coefs_[:-1], mlp.intercepts_[:-1]):
         h = np.maximum(h @ W + b, 0)

@@ -159,7 +159,8 @@ def bridge_components(graph: BodyGraph, root: int, max_gap_m: float = 0.25,
 
     def join(c: int) -> None:
         """Part c joins: the waiting nodes measure themselves against it (one k-d tree per
-        part, once, instead of a tree of everything joined at every step)."""
+        part, once, instead of a tree of everything joined at every step).
+        """
         nonlocal waiting
         joined[c] = True
         waiting = waiting[~joined[comp[waiting]]]

@@ -46,7 +46,8 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
                            noise_mm: float = 5.0, pf: ArmTrackerConfig | None = None,
                            steering_frames: int = 0) -> DepthGestures:
     """Render, track and estimate one operator's right-arm gestures (seeded by `operator`),
-    then `steering_frames` of a hand-guiding arm (labelled idle: not a gesture)."""
+    then `steering_frames` of a hand-guiding arm (labelled idle: not a gesture).
+    """
     import time
 
     rng = np.random.default_rng(90_000 + operator)

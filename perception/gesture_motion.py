@@ -97,7 +97,8 @@ def idle_sequence(rng: np.random.Generator, style: GestureStyle, n: int) -> np.n
 
 def steering_sequence(rng: np.random.Generator, style: GestureStyle, n: int) -> np.ndarray:
     """A hand-guiding arm: the hand raised in front of the chest, moving slowly and smoothly
-    (the teleop clutch's motions). No gesture: labelled idle, the classifier's null class."""
+    (the teleop clutch's motions). No gesture: labelled idle, the classifier's null class.
+    """
     lo, hi = np.array([0.3, -0.1, -0.4, 0.7]), np.array([1.2, 0.6, 0.4, 1.7])
     keys = rng.uniform(lo, hi, (max(2, n // 45 + 2), 4))  # a new waypoint every ~1.5 s
     t_key = np.linspace(0, n - 1, len(keys))

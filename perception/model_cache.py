@@ -53,7 +53,8 @@ def model_file(name: str) -> str:
 
 def posture_model_path() -> Path:
     """The default posture model's file (for a process that loads it by path): the cached
-    one, else the shipped one."""
+    one, else the shipped one.
+    """
     cached = cache_dir() / model_file("posture")
     shipped = SHIPPED_DIR / cached.name
     return shipped if not cached.is_file() and shipped.is_file() and _use_shipped() else cached
@@ -125,7 +126,6 @@ def default_five_state_model(operators: int = 10):
     tracked, and estimated by the particle filter (~1 min on 2 cores). Without the RBF
     feedback: on depth angles it scores better than with it (`gesturearm eval gestures`).
     """
-
     from perception.five_state import FiveStateClassifier, FiveStateConfig
     from perception.gesture_depth import depth_gesture_set, filled
 
@@ -152,7 +152,8 @@ def _cached_or_trained(path: Path, version_attr: str, version: int, what: str, d
 def _load_or_train(path: Path, load, store, what: str, data: str, train):
     """`load(path)`, or else `store(path, train())`. Processes sharing the cache train a
     model once: the first takes a lock beside the file, the others wait for it and load
-    what it stored."""
+    what it stored.
+    """
     obj = load(path)
     if obj is None and _use_shipped():
         obj = load(SHIPPED_DIR / path.name)
@@ -195,7 +196,8 @@ def check_names(names: list[str]) -> None:
 
 def warm(names: list[str] | None = None, jobs: int = 1) -> dict[str, str]:
     """Train (or just load) the default models `names` (default: all), `jobs` processes at
-    a time; returns name -> the class of the model now in the cache."""
+    a time; returns name -> the class of the model now in the cache.
+    """
     names = list(DEFAULT_MODELS) if names is None else names
     check_names(names)
     if jobs <= 1 or len(names) <= 1:

@@ -33,7 +33,8 @@ class FrameResult:
 
     def route_feature(self) -> np.ndarray:
         """The 36-number feature: 6 points on each head->hand route (left, right), world frame,
-        as vectors from the head [m]; a hand not seen gives zeros."""
+        as vectors from the head [m]; a hand not seen gives zeros.
+        """
         return np.concatenate([self.hands[s].route.ravel() if self.hands[s].detected
                                else np.zeros(18) for s in SIDES])
 

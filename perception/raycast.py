@@ -111,7 +111,8 @@ def _screen_box(c: np.ndarray, r: float, k: Intrinsics) -> tuple[int, int, int, 
 
 def _dot(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rays (x, y, 1) dotted with v: x, y broadcast (a row and a column of the screen box,
-    or the same pixels' coordinates)."""
+    or the same pixels' coordinates).
+    """
     return x * v[0] + y * v[1] + v[2]
 
 
@@ -162,7 +163,8 @@ def _hit_box(d: np.ndarray, p: Box) -> tuple[np.ndarray, np.ndarray]:
     normals scrambles them across rows and columns (the amplitude of boxes, the hands and
     the table, and their grazing-angle dropouts are wrong). The shipped default models are
     trained on these images; fixing it (the face normal, test_perception_render's xfail)
-    needs RENDER_VERSION 2 and the models remade, and moved two tests at their margins."""
+    needs RENDER_VERSION 2 and the models remade, and moved two tests at their margins.
+    """
     o = -p.c @ p.R  # ray origin and directions in box coordinates
     db = d @ p.R
     with np.errstate(divide="ignore", invalid="ignore"):

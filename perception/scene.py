@@ -148,7 +148,8 @@ class SceneRenderer:
                rng: np.random.Generator | None = None,
                moving: list[Primitive] | None = None) -> RenderedFrame:
         """Depth + amplitude of the scene with `operator` in `pose`, plus ground truth;
-        `moving`: world primitives of this frame only (the robot arm), labelled "robot"."""
+        `moving`: world primitives of this frame only (the robot arm), labelled "robot".
+        """
         rng = rng or np.random.default_rng(0)
         body, truths, labels = operator.primitives(pose)
         moving = moving or []

@@ -73,7 +73,8 @@ def _person_folds(segments: list[Segment], k: int) -> list[set[str]]:
 
 def choose_features(train: list[Segment], k: int = 3, vectors: _Vectors | None = None) -> dict:
     """Cross-validate each feature set across the training persons; the better one wins
-    (ties keep the smaller set)."""
+    (ties keep the smaller set).
+    """
     vectors = vectors or _Vectors()
     scores = {}
     for feats in FEATURE_SETS:
@@ -93,7 +94,8 @@ def choose_features(train: list[Segment], k: int = 3, vectors: _Vectors | None =
 
 def cross_person(segments: list[Segment], test_persons: set[str], features: str = "auto") -> dict:
     """Train on every other person, test on `test_persons`: accuracy and per-class recall.
-    `features="auto"` picks the feature set by cross-validation on the training persons."""
+    `features="auto"` picks the feature set by cross-validation on the training persons.
+    """
     train = [s for s in segments if s.person not in test_persons]
     test = [s for s in segments if s.person in test_persons]
     vectors = _Vectors()

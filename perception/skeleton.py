@@ -55,7 +55,8 @@ def body_features(joints: np.ndarray, up: np.ndarray = UP) -> np.ndarray:
     """(frames, 7) whole-body numbers: the hip centre's displacement since the first frame (in
     that frame's torso axes, over the shoulder width), the trunk's lean from vertical [rad],
     the head's height above the hips (over the shoulder width), both knee angles [rad].
-    Walking, sitting down, standing up, picking up differ here, not in the arms."""
+    Walking, sitting down, standing up, picking up differ here, not in the arms.
+    """
     f0 = joints[0]
     R0 = torso_frame(f0[J["shoulder_left"]], f0[J["shoulder_right"]], up)
     width = max(float(np.linalg.norm(f0[J["shoulder_left"]] - f0[J["shoulder_right"]])), 0.05)

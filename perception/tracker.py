@@ -113,7 +113,8 @@ class HandTracker:
     def set_background(self, frames: list[np.ndarray]) -> None:
         """Learn the static scene from depth images without the operator: the per-pixel
         median of the median-filtered frames (filtered like every live frame), and a
-        margin per pixel of `bg_margin_m` plus 3 sigma of the depth noise at its range."""
+        margin per pixel of `bg_margin_m` plus 3 sigma of the depth noise at its range.
+        """
         stack = np.stack([cv2.medianBlur(np.nan_to_num(f, nan=0.0).astype(np.float32), 5)
                           for f in frames])
         stack = np.where(stack > 0, stack, np.nan)

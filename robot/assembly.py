@@ -182,7 +182,8 @@ class AssemblyCell:
     # -- the plan --------------------------------------------------------------------------
     def step_duration(self, gesture: str) -> float:
         """How long this operator takes for a step of `gesture` (rest + gesture) [s]: the
-        shortest of the last three, since a part late costs the operator, early costs nothing."""
+        shortest of the last three, since a part late costs the operator, early costs nothing.
+        """
         d = self._durations.get(gesture)
         if d:
             return float(min(d[-3:]))
@@ -197,14 +198,16 @@ class AssemblyCell:
     def upcoming_takes(self, horizon: int | None = None,
                        steps: list | None = None) -> list[tuple[int, int, float]]:
         """The next takes (`horizon` of them, default the config's): (cycle, step, seconds
-        until the operator reaches for it). `steps`: upcoming_steps(horizon), if at hand."""
+        until the operator reaches for it). `steps`: upcoming_steps(horizon), if at hand.
+        """
         horizon = horizon or self.config.horizon
         steps = self.upcoming_steps(horizon) if steps is None else steps
         return [(c, k, t) for c, k, t in steps if k in TAKES][:horizon]
 
     def upcoming_steps(self, takes: int) -> list[tuple[int, int, float]]:
         """The steps from the one under way (or next) on, until `takes` takes are among them
-        and one step beyond: (cycle, step, seconds until it starts; 0 for the current one)."""
+        and one step beyond: (cycle, step, seconds until it starts; 0 for the current one).
+        """
         n = len(self.task)
         out = []
         t = 0.0
@@ -229,7 +232,8 @@ class AssemblyCell:
 
     def _sweep_windows(self, slot: str, steps: list) -> list[tuple[float, float]]:
         """When (from now [s]) `slot` is predicted closed by a sweeping gesture: from the start
-        of the step before it to its end (`slot_open`'s rule, on the predicted step times)."""
+        of the step before it to its end (`slot_open`'s rule, on the predicted step times).
+        """
         sweeps = self.config.sweeps
         out = []
         for i, (_c, k, t) in enumerate(steps):
@@ -347,7 +351,8 @@ class AssemblyCell:
         The next take's slot may still hold the part of the take before: its part is then
         picked ahead (the robot holds it above the feeder until the slot is free), and an arm
         holding a part is an arm that cannot fetch another. A slot a gesture will sweep past
-        (`sweeps`) takes a part only before or after that gesture. `steps`: upcoming_steps()."""
+        (`sweeps`) takes a part only before or after that gesture. `steps`: upcoming_steps().
+        """
         x = takes[0]
         slot_x = TAKES[x[1]][1]
         others = [f for f in free if TAKES[f[1]][1] != slot_x]
@@ -384,7 +389,8 @@ class AssemblyCell:
         to be, there: a take's hand drawing back from the tray (until the take is recognised
         done, at most `retract_s` after the part went), and a gesture that sweeps past the
         tray (from the step before it while that is under way, to the gesture's end, at most
-        `sweep_max_s` for each of the two)."""
+        `sweep_max_s` for each of the two).
+        """
         cfg, now = self.config, self._now
         taken = self._taken_at.get(slot)
         if taken is not None and now - taken < cfg.retract_s:
@@ -394,7 +400,8 @@ class AssemblyCell:
 
     def _track_sweeps(self) -> None:
         """Since when each swept tray is closed, per phase ("before": the step before the
-        sweeping gesture under way; "during": the sweeping gesture expected or under way)."""
+        sweeping gesture under way; "during": the sweeping gesture expected or under way).
+        """
         cfg, n, k = self.config, len(self.task), self.step
         for slot in {s for slots in cfg.sweeps.values() for s in slots}:
             phase = "during" if slot in cfg.sweeps.get(self.task[k], ()) else \

@@ -21,8 +21,15 @@ import pinocchio as pin
 from bridge.messages import HandState, RobotState
 from robot.assembly import Job
 from robot.controller import Controller, ControllerConfig
-from robot.handover import (GRIP_OPEN, HandoverGeometry, PathRunner, PathTiming, Segment,
-                            fetch_path, holds_part)
+from robot.handover import (
+    GRIP_OPEN,
+    HandoverGeometry,
+    PathRunner,
+    PathTiming,
+    Segment,
+    fetch_path,
+    holds_part,
+)
 from robot.ik import pose_from, solve_ik
 from robot.model import ArmModel
 from robot.proximity import ProximityConfig, ProximityMonitor
@@ -203,7 +210,8 @@ class CellRobot:
 
     def state_message(self, now_ns: int, seq: int, points: np.ndarray | None = None) -> RobotState:
         """The RobotState to publish, with the arm's points (`arm_points()` unless given) for
-        the cameras' self-filter."""
+        the cameras' self-filter.
+        """
         pts = self.arm_points() if points is None else points
         tcp = pts[-1]
         return RobotState(now_ns, seq, tuple(float(v) for v in self.q_cmd), (0.0,) * 7,

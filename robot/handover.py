@@ -49,7 +49,8 @@ class HandoverGeometry:
 @dataclass(frozen=True)
 class PathTiming:
     """How fast a fetch moves: each straight move is a minimum-jerk profile as short as its
-    peak acceleration and speed allow (a long cross-over takes longer than a short lift)."""
+    peak acceleration and speed allow (a long cross-over takes longer than a short lift).
+    """
 
     accel_mps2: float = 2.5  # peak TCP acceleration of a move [m/s^2]
     speed_mps: float = 1.0  # peak TCP speed of a move [m/s]

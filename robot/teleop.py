@@ -176,7 +176,8 @@ class TeleopPolicy:
 
     def on_gesture(self, msg: GestureState, tcp_now: pin.SE3, rx_ns: int | None = None) -> Decision:
         """A validated GestureState received at `rx_ns` (default: its stamp); `tcp_now` is the
-        commanded TCP pose."""
+        commanded TCP pose.
+        """
         cfg = self.config
         if msg.side != cfg.side:
             return NONE

@@ -62,7 +62,8 @@ class AssemblyConfig:
 
 def deviation_plan(cycles: int) -> dict[int, list[str]]:
     """Every deviation once, spread over the cycles (all in one when there is one cycle);
-    from 3 cycles on the last one is kept clean, to measure the steady state."""
+    from 3 cycles on the last one is kept clean, to measure the steady state.
+    """
     plan: dict[int, list[str]] = {c: [] for c in range(cycles)}
     spread = cycles - 1 if cycles >= 3 else cycles
     for i, d in enumerate(DEVIATIONS):

@@ -129,7 +129,8 @@ def run_metrics(res: RunResult) -> dict:
 
 def compare(metrics: dict) -> dict:
     """Anticipative against reactive on the same operators: over the cycles both runs have
-    (cycle i of either run is the same operator)."""
+    (cycle i of either run is the same operator).
+    """
     a, r = metrics.get("anticipative"), metrics.get("reactive")
     if not a or not r or not a["cycle_time_s"]["mean"] or not r["cycle_time_s"]["mean"]:
         return {}

@@ -12,11 +12,10 @@ from bridge.transport import add_transport_args
 def _assembly(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from bridge.errors import GesturearmError
     from perception.model_cache import default_assembly_model
     from scenarios.assembly import AssemblyConfig, run
     from scenarios.assembly_report import compare, gantt, run_metrics, write_report
-
-    from bridge.errors import GesturearmError
 
     if args.cycles < 1:
         raise GesturearmError(f"--cycles must be at least 1, got {args.cycles}")

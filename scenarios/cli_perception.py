@@ -1,5 +1,6 @@
 """Perception subcommands: `perception`, `eval perception`, `train posture`, `eval posture`,
-`export posture-data`."""
+`export posture-data`.
+"""
 
 from __future__ import annotations
 

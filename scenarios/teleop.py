@@ -23,8 +23,8 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from bridge.errors import GesturearmError
-from bridge.messages import encode
 from bridge.geometry import ray_plane
+from bridge.messages import encode
 from perception.arm_gestures import ArmGestures
 from perception.noise import TofNoise
 from perception.pipeline import Perception
@@ -36,7 +36,6 @@ from robot.sim import SimWorld
 from robot.teleop import TeleopConfig
 from scenarios import teleop_script as script
 from scenarios.report import limit_violations
-
 
 POINT_TOLERANCE_M = 0.10  # [m] the TCP over the pointed spot: about a hand's width
 
