@@ -104,10 +104,10 @@ def _vec(d: dict, name: str, n: int, bound: float = math.inf) -> tuple[float, ..
         if all(map(math.isfinite, out)) and max(map(abs, out), default=0.0) <= bound:
             return out
     out = []
-    for i, x in enumerate(v):  # slow path (e.g. numpy scalars): name the first bad element
-        if not isinstance(x, (int, float)) or isinstance(x, bool):
-            _fail("wrong_type", f"'{name}[{i}]' must be a number, got {type(x).__name__}")
-        x = float(x)
+    for i, item in enumerate(v):  # slow path (e.g. numpy scalars): name the first bad element
+        if not isinstance(item, (int, float)) or isinstance(item, bool):
+            _fail("wrong_type", f"'{name}[{i}]' must be a number, got {type(item).__name__}")
+        x = float(item)
         if not math.isfinite(x):
             _fail("not_finite", f"'{name}[{i}]' is {x}")
         if abs(x) > bound:

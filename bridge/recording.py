@@ -160,10 +160,13 @@ def replay(path: Path, node: Node, rate: float | None = 1.0,
     """Publish a recording again through `node`; returns counts by kind.
 
     Args:
+        path: the MCAP file.
+        node: the node that publishes (its cell's keys).
         rate: 1.0 keeps the recorded timing, 2.0 plays twice as fast, None as fast as possible.
         linger_s: wait this long before the replayed liveliness tokens still declared at
             the end go away. Samples and liveliness travel separately in Zenoh; without
             the wait a receiver can see a node die before its last samples arrive.
+        stop: set it to end the replay early.
     """
     if rate is not None and not rate > 0:
         raise RecordingError(f"replay rate must be > 0 (or max), got {rate}")

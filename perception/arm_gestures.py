@@ -28,6 +28,7 @@ from perception.gesture_motion import STATES
 
 @dataclass
 class ArmGesturesConfig:
+    """Settings of the per-arm five-state recognition on tracked depth."""
     sides: tuple[str, ...] = ("right",)
     facing_world: tuple[float, float, float] = (-1.0, 0.0, 0.0)  # the operator faces the camera
     floor_z_m: float = -0.75

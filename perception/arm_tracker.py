@@ -48,6 +48,7 @@ Q_MAX = np.array([2.8, 1.7, 1.6, 2.5])
 
 @dataclass
 class ArmTrackerConfig:
+    """Settings of the particle-filter arm tracker (angles in rad, lengths in m)."""
     n_particles: int = 256
     step_rad: tuple[float, float, float, float] = (0.07, 0.07, 0.12, 0.09)  # random walk per frame
     hand_sigma_m: float = 0.04
@@ -64,6 +65,7 @@ class ArmTrackerConfig:
 
 @dataclass
 class ArmEstimate:
+    """One arm's tracked state (world frame)."""
     q: np.ndarray  # (4,) [rad]
     shoulder: np.ndarray  # world [m]
     elbow: np.ndarray
@@ -118,6 +120,7 @@ class ArmParticleFilter:
         self.reset()
 
     def reset(self) -> None:
+        """Forget the particles: the next frame starts a new track."""
         self.particles: np.ndarray | None = None
         self.weights: np.ndarray | None = None
 

@@ -35,6 +35,7 @@ class TopView:
     noise_mm: float = 5.0  # depth noise at 1 m
 
     def renderer(self) -> SceneRenderer:
+        """The top-view scene renderer of this view."""
         cam = Camera.top(self.resolution, operator_x=self.operator_x)
         return SceneRenderer(cam, SceneConfig(table_x=TABLE_X,
                                              noise=TofNoise(sigma_1m=self.noise_mm / 1000.0)))
@@ -52,6 +53,7 @@ class TopViewFeatures:
         self._prev: np.ndarray | None = None
 
     def reset(self) -> None:
+        """Start a new performance: the tracker forgets the previous hands."""
         self.tracker.reset()
         self._prev = None
 
@@ -75,6 +77,7 @@ class OperatorStyle:
 
     @classmethod
     def random(cls, operator: int, operator_x: float = OPERATOR_X) -> OperatorStyle:
+        """The style (body, speed, amplitude) of synthetic operator `operator`."""
         rng = np.random.default_rng(90_000 + operator)
         return cls(Anthropometry.random(rng), float(rng.uniform(0.6, 1.4)),
                    float(rng.uniform(0.85, 1.15)),
@@ -82,6 +85,7 @@ class OperatorStyle:
                    HEADING + float(rng.uniform(-0.08, 0.08)))
 
     def pose(self, left: np.ndarray, right: np.ndarray) -> BodyPose:
+        """The body pose for these left and right arm angles [rad]."""
         return BodyPose(self.position, self.heading, 0.0, ArmPose(left), ArmPose(right))
 
 

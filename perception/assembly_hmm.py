@@ -36,6 +36,7 @@ class AssemblyClassifier:
         self.k, self.states, self.seed = k, states, seed
 
     def fit(self, performances: list[tuple[str, np.ndarray]]) -> AssemblyClassifier:
+        """Fit k-means and one HMM per label on [(label, features (n, 36))]."""
         X = np.vstack([f for _, f in performances])
         self.km = KMeans(self.k, n_init=4, random_state=self.seed).fit(X)
         self.hmms: dict[str, CategoricalHMM] = {}

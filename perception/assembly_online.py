@@ -72,6 +72,7 @@ class AssemblyRecognizer:
         self.reset()
 
     def reset(self) -> None:
+        """Back to the task's first step, at rest, with no gesture under way."""
         self.ref = self._ref0.copy()
         self.step, self.cycle = 0, 0
         self._ends: deque[np.ndarray] = deque(maxlen=3)

@@ -92,6 +92,7 @@ def five_state_depth(quick: bool = False) -> dict:
 
 
 def five_state(quick: bool = False) -> dict:
+    """The five-state classifier with and without RBF feedback on held-out operators."""
     n_a, n_b, n_t = (6, 4, 4) if quick else (20, 10, 20)
     train_a = [s for o in range(n_a) for s in operator_sequences(o)]
     train_b = [s for o in range(n_a, n_a + n_b) for s in operator_sequences(o)]
@@ -135,6 +136,7 @@ def _folds(segments, k: int) -> dict:
 
 
 def real(data_root: Path) -> dict:
+    """Cross-person accuracies on the shared MSRC-12 and UTKinect recordings."""
     from perception.skeleton import read_msrc12, read_utkinect
 
     out = {}
@@ -166,6 +168,7 @@ def assembly(quick: bool = False) -> dict:
 
 
 def evaluate(data_root: Path, quick: bool = False) -> dict:
+    """Every gesture evaluation: the result of `gesturearm eval gestures`."""
     fs = five_state(quick)
     fd = five_state_depth(quick)
     r = real(data_root)
@@ -186,6 +189,7 @@ def evaluate(data_root: Path, quick: bool = False) -> dict:
 
 
 def markdown(res: dict) -> str:
+    """The evaluation as markdown tables (seed 1's Table II, seed 3's Table 1)."""
     fd = res["five_state_depth"]
     lines = [f"five-state classifier, {fd['level']}, operators held out:", "",
              "| state | TP with RBF | FP with RBF | TP without | FP without | TP without, debounced | "

@@ -41,6 +41,7 @@ class EvalConfig:
 
     @classmethod
     def quick(cls) -> EvalConfig:
+        """A small configuration for tests and a first look."""
         return cls(frames_per_run=12, train_operators=4, train_frames_per_operator=12,
                    test_operators=4, resolutions=("224x171",), noises_mm=(5.0,))
 

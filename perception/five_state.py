@@ -84,6 +84,7 @@ def _forward(mlp: MLPClassifier, x: np.ndarray) -> np.ndarray:
 
 @dataclass
 class FiveStateConfig:
+    """Settings of the five-state MLP and its RBF feedback."""
     hidden: tuple[int, int] = (64, 32)
     rbf_centres: int = 20
     feedback: bool = True
@@ -179,6 +180,7 @@ class ClassLabelFilter:
         self._buf: deque[str] = deque(maxlen=window)
 
     def __call__(self, label: str) -> str | None:
+        """Add one frame's label; the debounced label, or None."""
         self._buf.append(label)
         lab, n = Counter(self._buf).most_common(1)[0]
         return lab if n >= self.min_count else None

@@ -31,6 +31,7 @@ class BodyGraph:
 
     @property
     def n(self) -> int:
+        """Number of nodes."""
         return len(self.rows)
 
     def distances(self, sources, return_predecessors: bool = False, limit: float = np.inf):
@@ -52,6 +53,8 @@ def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
     Args:
         points_grid: (hg, wg, 3) camera-frame points of the subsampled image.
         mask_grid: (hg, wg) foreground of the subsampled image.
+        stride: pixels between grid cells (the rows and columns kept are full-resolution).
+        cut_m: edges longer than this [m] are left out (depth jumps).
     """
     hg, wg = mask_grid.shape
     node_of = np.full((hg, wg), -1, dtype=np.int64)

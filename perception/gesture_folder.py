@@ -102,7 +102,8 @@ def _read_skeleton(path: Path, segments) -> Recording:
     # shoulder centre when absent: the middle of the shoulders
     sc = JOINTS.index("shoulder_center")
     if "shoulder_center_x" not in index:
-        joints[:, sc] = (joints[:, JOINTS.index("shoulder_left")] + joints[:, JOINTS.index("shoulder_right")]) / 2
+        sl, sr = JOINTS.index("shoulder_left"), JOINTS.index("shoulder_right")
+        joints[:, sc] = (joints[:, sl] + joints[:, sr]) / 2
     t = data[:, 0]
     labels = np.full(n, "idle", dtype=object)
     for a, b, lab in segments:

@@ -43,6 +43,7 @@ class GestureModel:
                 yield start, end, segment_vector(feats[start:end + 1])
 
     def fit(self, recordings: list[Recording], progress=None) -> GestureModel:
+        """Fit on labelled recordings; `progress` wraps the recording iterator."""
         t0 = time.time()
         X, y = [], []
         it = progress(recordings) if progress else recordings
@@ -81,6 +82,7 @@ class GestureModel:
         return out
 
     def save(self, path: Path) -> None:
+        """Save with its feature version and class names (joblib)."""
         import joblib
 
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -90,6 +92,7 @@ class GestureModel:
 
     @classmethod
     def load(cls, path: Path) -> GestureModel:
+        """Load a saved model; refused when its feature version is not this code's."""
         import joblib
 
         path = Path(path)

@@ -29,6 +29,7 @@ class GestureStyle:
 
     @classmethod
     def random(cls, rng: np.random.Generator, noise_deg: float = 3.0) -> GestureStyle:
+        """A random operator style (anthropometry, speed, noise)."""
         return cls(float(rng.uniform(0.6, 1.4)), float(rng.uniform(0.8, 1.2)),
                    float(np.radians(rng.uniform(0.5, 2.0))), float(np.radians(noise_deg)),
                    float(rng.uniform(1.5, 3.0)))

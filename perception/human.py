@@ -65,18 +65,22 @@ class Anthropometry:
 
     @property
     def upper_arm(self) -> float:
+        """Upper arm length [m]."""
         return 0.186 * self.height * self.arm_scale
 
     @property
     def forearm(self) -> float:
+        """Forearm length [m]."""
         return 0.146 * self.height * self.arm_scale
 
     @property
     def hand_length(self) -> float:
+        """Hand length [m]."""
         return 0.108 * self.height * self.arm_scale
 
     @property
     def shoulder_half_width(self) -> float:
+        """Half the shoulder width [m]."""
         return 0.1295 * self.height * self.shoulder_scale
 
 

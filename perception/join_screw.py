@@ -40,6 +40,7 @@ class JoinScrew:
     """P(screw | a window that is a join or a screw)."""
 
     def fit(self, performances: list[tuple[str, np.ndarray]]) -> JoinScrew:
+        """Fit the logistic regression on the G3 and G4 performances [(label, frames)]."""
         pairs = [(lab, f) for lab, f in performances if lab in ("G3", "G4")]
         labels = {lab for lab, _ in pairs}
         if labels != {"G3", "G4"}:
@@ -50,4 +51,5 @@ class JoinScrew:
         return self
 
     def p_screw(self, frames: np.ndarray) -> float:
+        """P(screw) of one window of 36-number features."""
         return float(self.model.predict_proba(join_screw_features(frames)[None])[0, 1])

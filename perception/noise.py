@@ -28,6 +28,7 @@ class TofNoise:
 
     @classmethod
     def clean(cls) -> TofNoise:
+        """No noise at all (ground-truth depth)."""
         return cls(0.0, 0.0, 0.08, 0.0, 0.0)
 
 

@@ -55,6 +55,7 @@ class Camera:
     @classmethod
     def front(cls, resolution: str = "224x171", operator_x: float = 1.9,
               height: float = 1.3, look_at_z: float = 1.25) -> Camera:
+        """A front camera (a ToF on the robot side) facing the operator."""
         eye = np.array([0.25, 0.0, FLOOR_Z + height])  # heights above the floor
         return cls(intrinsics_for(resolution),
                    look_at(eye, np.array([operator_x, 0.0, FLOOR_Z + look_at_z])))
@@ -62,6 +63,7 @@ class Camera:
     @classmethod
     def top(cls, resolution: str = "224x171", operator_x: float = 1.45,
             height: float = 2.9) -> Camera:
+        """A top camera above the assembly table."""
         eye = np.array([operator_x - 0.25, 0.0, FLOOR_Z + height])
         return cls(intrinsics_for(resolution),
                    look_at(eye, np.array([operator_x - 0.3, 0.0, FLOOR_Z]), up=(-1.0, 0.0, 0.0)))

@@ -59,10 +59,12 @@ class SegmentClassifier:
         self._vectors = vectors or _Vectors()
 
     def fit(self, segments: list[Segment]) -> SegmentClassifier:
+        """Fit on labelled segments."""
         self.model.fit(self._vectors(segments, self.features), [s.label for s in segments])
         return self
 
     def predict(self, segments: list[Segment]) -> list[str]:
+        """The label of each segment."""
         return list(self.model.predict(self._vectors(segments, self.features)))
 
 

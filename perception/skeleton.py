@@ -128,8 +128,8 @@ def read_utkinect_ranges(label_path: Path) -> dict[str, list[tuple[str, int, int
     """{sequence: [(action, first frame id, last frame id)]} of actionLabel.txt (NaN skipped)."""
     ranges: dict[str, list[tuple[str, int, int]]] = {}
     current = None
-    for line in Path(label_path).read_text().splitlines():
-        line = line.strip()
+    for raw in Path(label_path).read_text().splitlines():
+        line = raw.strip()
         if re.fullmatch(r"s\d+_e\d+", line):
             current = line
             ranges[current] = []

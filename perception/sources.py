@@ -44,7 +44,7 @@ def _read_camera(folder: Path) -> dict:
         raise PerceptionError(f"{path}: missing {', '.join(missing)}")
     for k in ("fx", "fy", "cx", "cy", "depth_unit_m"):
         if not isinstance(cam[k], (int, float)) or not np.isfinite(cam[k]) or (
-                k != "cx" and k != "cy" and cam[k] <= 0):
+                k not in ("cx", "cy") and cam[k] <= 0):
             raise PerceptionError(f"{path}: '{k}' must be a positive finite number, got {cam[k]!r}")
     return cam
 
@@ -119,6 +119,7 @@ class RecordedSource:
 
     @property
     def intrinsics(self) -> Intrinsics:
+        """The camera intrinsics of this recording (from camera.json and the frame size)."""
         c = self.camera
         return Intrinsics(float(c["fx"]), float(c["fy"]), float(c["cx"]), float(c["cy"]),
                           int(self.shape[1]), int(self.shape[0]))

@@ -192,6 +192,7 @@ class AssemblyCell:
 
     @property
     def fetch_duration(self) -> float:
+        """Mean duration of the last three fetches [s] (the configured one before any)."""
         f = self._fetch_durations[-3:]
         return float(sum(f) / len(f)) if f else self.config.fetch_s
 
@@ -428,6 +429,7 @@ class AssemblyCell:
         self.done_jobs.add((job.cycle, job.step))
 
     def job_done(self, job: Job, now_s: float, duration_s: float) -> None:
+        """A fetch put its part in its slot after `duration_s` of fetching."""
         self.placed[job.slot] = job
         self._placed_at[job.step] = now_s
         self._fetch_durations.append(duration_s)

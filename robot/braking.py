@@ -22,8 +22,11 @@ def rest_position(p: float, v: float, a: float, a_max: float, j_max: float) -> f
     a small array costs more than this whole function.
 
     Args:
-        p: position; v: velocity; a: acceleration.
-        a_max: acceleration limit (> 0); j_max: jerk limit (> 0).
+        p: position.
+        v: velocity.
+        a: acceleration.
+        a_max: acceleration limit (> 0).
+        j_max: jerk limit (> 0).
     """
     J, A = j_max, a_max
     # Brake against the velocity the axis reaches once its acceleration is zeroed.

@@ -114,11 +114,13 @@ class CellRobot:
 
     @property
     def phase(self) -> str:
+        """The robot's activity for the Gantt chart (idle, hold, or the path's phase)."""
         if self.runner is None or self.runner.done:
             return "idle"
         return "hold" if self.holding else self.runner.phase
 
     def on_hand(self, msg: HandState, now_ns: int) -> None:
+        """A validated HandState for the proximity monitor."""
         self.monitor.on_hand(msg, now_ns)
 
     def start(self, job: Job, now_s: float) -> None:

@@ -40,6 +40,7 @@ class HandoverGeometry:
 
     @classmethod
     def default(cls) -> HandoverGeometry:
+        """The cell's default layout (trays, feeder, wait pose)."""
         # every feeder spot >= 0.25 m from its slot: a part held ahead above its feeder
         # leaves the operator room to take the part in the slot
         return cls(feeder={"c1": (0.35, 0.45), "c2": (0.35, -0.45), "c3": (0.40, 0.60)},
@@ -76,6 +77,7 @@ class PathTiming:
 
 @dataclass(frozen=True)
 class Segment:
+    """One straight TCP segment of a fetch path (world frame, metres, seconds)."""
     name: str  # phase shown in the Gantt chart
     start: np.ndarray
     end: np.ndarray
@@ -152,10 +154,12 @@ class PathRunner:
 
     @property
     def done(self) -> bool:
+        """The path has been run to its end."""
         return self.index >= len(self.segments)
 
     @property
     def phase(self) -> str:
+        """The name of the segment under way."""
         return self.segments[min(self.index, len(self.segments) - 1)].name
 
     def nominal_speed(self) -> float:

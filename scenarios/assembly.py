@@ -213,8 +213,8 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
                     out = percep.process(rf.frame)
                     hands, step, event, truth = out.hands, out.step, out.estimate.event, rf.hands
                 frame_ms.append((time.perf_counter() - f0) * 1e3)
-                for msg in hands:  # across the bridge codec, as over Zenoh
-                    msg = decode(encode(msg))
+                for sent in hands:  # across the bridge codec, as over Zenoh
+                    msg = decode(encode(sent))
                     cell.on_hand(msg, t)
                     robot.on_hand(msg, now_ns)
                 step = decode(encode(step))

@@ -77,6 +77,7 @@ class AssemblyOperator:
 
     @property
     def style(self) -> OperatorStyle:
+        """The style of the operator of the current cycle."""
         return self.styles[min(self.cycle, len(self.styles) - 1)]
 
     @property
@@ -94,6 +95,7 @@ class AssemblyOperator:
 
     @property
     def operator(self) -> Operator:
+        """The body of the operator of the current cycle."""
         return Operator(self.style.body)
 
     def _plan_steps(self) -> None:

@@ -20,6 +20,7 @@ def _overlap(intervals, t0: float, t1: float) -> float:
 
 
 def cycle_bounds(res: RunResult) -> list[tuple[float, float]]:
+    """(start, end) [s] of every completed cycle."""
     ends = res.operator.run.cycle_ends
     return [(0.0 if i == 0 else ends[i - 1], e) for i, e in enumerate(ends)]
 
@@ -197,6 +198,7 @@ def gantt(path: Path, results: dict[str, RunResult]) -> None:
 
 
 def write_report(out: Path, metrics: dict, cmp: dict, command: str) -> None:
+    """Write report.md: the metrics of both policies side by side."""
     lines = ["# Assembly-anticipation scenario", "", f"`{command}`", "",
              "| measure | " + " | ".join(metrics) + " |", "| --- |" + " --- |" * len(metrics)]
     rows = [("cycle time mean [s]", lambda m: m["cycle_time_s"]["mean"]),

@@ -195,18 +195,22 @@ def run(quick: bool = False) -> dict:
     }
 
 
+def _row(name: str, stats: dict, last: str = "p99") -> str:
+    return f"| {name} | {stats['p50']} | {stats[last]} |"
+
+
 def markdown(res: dict) -> str:
     """A short table of the results."""
     lat, rl = res["latency_us"], res["router_latency_us"]
     return "\n".join([
         "| bridge (HandState, two processes, loopback) | p50 | p99 / max |",
         "| --- | --- | --- |",
-        f"| one-way latency at 30 Hz [us] | {lat['hand_state_30hz']['p50']} | {lat['hand_state_30hz']['p99']} |",
-        f"| one-way latency at 1 kHz [us] | {lat['hand_state_1khz']['p50']} | {lat['hand_state_1khz']['p99']} |",
-        f"| encode + decode + validate [us] | {res['encode_decode_us']['p50']} | {res['encode_decode_us']['p99']} |",
-        f"| liveliness loss after SIGKILL [ms] | {res['liveliness_detect_ms']['p50']} | {res['liveliness_detect_ms']['max']} |",
-        f"| via router at 30 Hz [us] | {rl['hand_state_30hz']['p50']} | {rl['hand_state_30hz']['p99']} |",
-        f"| via router at 1 kHz [us] | {rl['hand_state_1khz']['p50']} | {rl['hand_state_1khz']['p99']} |",
+        _row("one-way latency at 30 Hz [us]", lat["hand_state_30hz"]),
+        _row("one-way latency at 1 kHz [us]", lat["hand_state_1khz"]),
+        _row("encode + decode + validate [us]", res["encode_decode_us"]),
+        _row("liveliness loss after SIGKILL [ms]", res["liveliness_detect_ms"], "max"),
+        _row("via router at 30 Hz [us]", rl["hand_state_30hz"]),
+        _row("via router at 1 kHz [us]", rl["hand_state_1khz"]),
         f"| throughput, batched [msg/s] | {res['throughput_msgs_per_s']} | |",
         f"| throughput, express (latency path) [msg/s] | {res['throughput_express_msgs_per_s']} | |",
     ]) + "\n"

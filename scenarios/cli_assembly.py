@@ -82,6 +82,7 @@ def _write_cell_states(path: Path, states: list) -> None:
 
 
 def add_assembly_command(sub) -> None:
+    """Add `gesturearm assembly` to the CLI."""
     p = sub.add_parser(
         "assembly", help="collaborative assembly: the robot hands over parts before it is asked",
         description="Lockstep run of the motor-hose assembly cell: synthetic operators (speed "

@@ -65,6 +65,7 @@ class TeleopRunConfig:
 
     @classmethod
     def from_toml(cls, path: Path) -> TeleopRunConfig:
+        """Settings from a TOML file (keys: TeleopRunConfig fields)."""
         try:
             data = tomllib.loads(Path(path).read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
@@ -434,6 +435,7 @@ def report_md(metrics: dict, cfg: TeleopRunConfig) -> str:
 
 
 def main_lockstep(args) -> int:
+    """`gesturearm teleop` in lockstep: run, write the report, return the exit code."""
     cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
     if args.duration:
         cfg.duration_s = float(args.duration)

@@ -150,6 +150,7 @@ def _latency_plot(path: Path, lat: np.ndarray) -> None:
 
 
 def main_realtime(args) -> int:
+    """`gesturearm teleop --realtime`: separate processes over Zenoh."""
     from scenarios.teleop import TeleopRunConfig
 
     cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
