@@ -8,19 +8,24 @@ from ruckig import ControlInterface, InputParameter, Ruckig, Trajectory
 from robot.braking import rest_reach, stop_position, unsafe_axes
 
 
+def _ruckig_rest(v: float, a: float, a_max: float, j_max: float) -> float:
+    """Where Ruckig's own velocity-interface braking from (0, v, a) comes to rest."""
+    inp = InputParameter(1)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v], [a]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [a_max], [j_max]
+    inp.control_interface = ControlInterface.Velocity
+    inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+    traj = Trajectory(1)
+    Ruckig(1).calculate(inp, traj)
+    return traj.at_time(traj.duration)[0][0]
+
+
 def test_stop_position_matches_ruckig_velocity_interface_braking():
     rng = np.random.default_rng(0)
     for _ in range(2000):
         A, J = rng.uniform(1, 10), rng.uniform(5, 200)
         v, a = rng.uniform(-2, 2), rng.uniform(-A, A)
-        inp = InputParameter(1)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v], [a]
-        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [A], [J]
-        inp.control_interface = ControlInterface.Velocity
-        inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
-        traj = Trajectory(1)
-        Ruckig(1).calculate(inp, traj)
-        expected = traj.at_time(traj.duration)[0][0]
+        expected = _ruckig_rest(v, a, A, J)
         ours = stop_position(np.zeros(1), np.array([v]), np.array([a]), np.array([A]), np.array([J]))
         assert abs(ours[0] - expected) < 1e-9
 
@@ -33,14 +38,7 @@ def test_the_cheap_reach_bounds_the_travel_of_ruckigs_braking():
         A, J = rng.uniform(0.5, 20), rng.uniform(2, 500)
         v = (rng.uniform(-3, 3), 0.0, 1e-9, -1e-6)[k % 4]
         a = (rng.uniform(-A, A), A, -A, 0.0)[(k // 4) % 4]
-        inp = InputParameter(1)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v], [a]
-        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [A], [J]
-        inp.control_interface = ControlInterface.Velocity
-        inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
-        traj = Trajectory(1)
-        Ruckig(1).calculate(inp, traj)
-        travel = abs(traj.at_time(traj.duration)[0][0])
+        travel = abs(_ruckig_rest(v, a, A, J))
         assert travel <= rest_reach(v, a, A, J) + 1e-12, (v, a, A, J)
 
 
@@ -52,17 +50,7 @@ def test_the_per_tick_check_flags_exactly_the_axes_whose_braking_leaves_the_limi
         n = 8
         A, J = rng.uniform(1, 10, n), rng.uniform(5, 200, n)
         v, a = rng.uniform(-2, 2, n), rng.uniform(-A, A)
-        rest = np.empty(n)
-        for i in range(n):
-            inp = InputParameter(1)
-            inp.current_position = [0.0]
-            inp.current_velocity, inp.current_acceleration = [v[i]], [a[i]]
-            inp.max_velocity, inp.max_acceleration, inp.max_jerk = [100.0], [A[i]], [J[i]]
-            inp.control_interface = ControlInterface.Velocity
-            inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
-            traj = Trajectory(1)
-            Ruckig(1).calculate(inp, traj)
-            rest[i] = traj.at_time(traj.duration)[0][0]
+        rest = np.array([_ruckig_rest(v[i], a[i], A[i], J[i]) for i in range(n)])
         lo, hi = rng.uniform(-0.5, 0.0, n), rng.uniform(0.0, 0.5, n)
         expected = np.nonzero((rest > hi + 1e-9) | (rest < lo - 1e-9))[0].tolist()
         borderline = np.nonzero((np.abs(rest - hi) < 1e-9) | (np.abs(rest - lo) < 1e-9))[0]
