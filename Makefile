@@ -21,12 +21,13 @@ demo: $(STAMP)
 # tests' cache, training only those the shipped ones do not cover (after a format change),
 # once, in parallel (tests that need them would otherwise train the same one on two
 # workers at once). CPU-bound tests then run on every core (pytest-xdist; a test file is
-# one group, so module fixtures are built once, unless a test names its own group: see
-# tests/conftest.py); the ones that time processes and networks on the wall clock (marked
+# one group, so module fixtures are built once, unless a test names its own group; the
+# long groups go out first, in tests/conftest.py's order, not xdist's most-tests-first);
+# the ones that time processes and networks on the wall clock (marked
 # serial) run afterwards on an otherwise idle machine.
 test: $(STAMP)
 	GESTUREARM_CACHE=$${GESTUREARM_CACHE:-$(CURDIR)/.pytest_cache/gesturearm} $(BIN)/gesturearm models
-	$(BIN)/python -m pytest -q -n auto --dist loadgroup -m "not serial"
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder -m "not serial"
 	$(BIN)/python -m pytest -q -m serial
 
 lint: $(STAMP)

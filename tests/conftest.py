@@ -15,14 +15,32 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 os.environ.setdefault("GESTUREARM_CACHE", str(ROOT / ".pytest_cache" / "gesturearm"))
 
 
+# seconds each group took in `pytest -n 2 --dist loadgroup --durations=0` (2 cores, shared
+# data present, session 9); groups not named here are short
+LONG_GROUPS = {"test_assembly_scenario": 163, "test_assembly_policies": 140,
+               "test_gestures": 126, "test_teleop_e2e": 117, "stress-1234": 100,
+               "stress-1235": 100, "stress-1236": 100, "stress-1237": 100,
+               "test_gesture_folder": 44, "test_posture": 44}
+
+
+def _group(item) -> str:
+    return item.get_closest_marker("xdist_group").args[0].rsplit(".", 1)[-1]
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     """`make test` distributes by xdist group (--dist loadgroup): a test module is one group
     (its module fixtures are built once, on one worker), unless a test names its own group
-    (a long test split in parts that may run side by side)."""
+    (a long test split in parts that may run side by side). The groups go out in the order
+    of their first test, so the long ones are put first: started last, one of them ran on
+    one core for minutes after the other had finished."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+    first = {}
+    for i, item in enumerate(items):
+        first.setdefault(_group(item), i)
+    items.sort(key=lambda it: (-LONG_GROUPS.get(_group(it), 0), first[_group(it)]))
 
 
 @pytest.fixture(scope="session")
