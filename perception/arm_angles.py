@@ -16,42 +16,21 @@ import numpy as np
 def torso_frame(shoulder_left: np.ndarray, shoulder_right: np.ndarray,
                 up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
     """Rotation (columns x forward, y left, z up) of the torso from the two shoulders."""
-    up = np.asarray(up, dtype=float) / np.linalg.norm(up)
-    y = np.asarray(shoulder_left, dtype=float) - np.asarray(shoulder_right, dtype=float)
-    y = y - (y @ up) * up
-    n = np.linalg.norm(y)
-    y = y / n if n > 1e-9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(y, up)
-    return np.column_stack([x, y, up])
+    return torso_frames(np.asarray(shoulder_left, dtype=float)[None],
+                        np.asarray(shoulder_right, dtype=float)[None], up)[0]
 
 
 def arm_angles(shoulder, elbow, wrist, R_torso: np.ndarray, side: str) -> np.ndarray:
     """(q1 flexion, q2 abduction, q3 rotation, q4 elbow) [rad] of one arm."""
-    s, e, w = (np.asarray(v, dtype=float) for v in (shoulder, elbow, wrist))
-    u = R_torso.T @ (e - s)
-    f = R_torso.T @ (w - e)
-    nu, nf = np.linalg.norm(u), np.linalg.norm(f)
-    if nu < 1e-6 or nf < 1e-6:
-        return np.zeros(4)
-    u, f = u / nu, f / nf
-    q2 = float(np.arcsin(np.clip(u[1], -1, 1)))
-    q1 = float(np.arctan2(u[0], -u[2]))
-    q4 = float(np.arccos(np.clip(u @ f, -1, 1)))
-    # the forearm in the frame after flexion and abduction: (cos q3 sin q4, sin q3 sin q4, -cos q4)
-    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
-    ry = np.array([[c1, 0, -s1], [0, 1, 0], [s1, 0, c1]])  # Ry(-q1)
-    rx = np.array([[1, 0, 0], [0, c2, -s2], [0, s2, c2]])
-    fa = (ry @ rx).T @ f
-    q3 = float(np.arctan2(fa[1], fa[0])) if np.sin(q4) > 1e-3 else 0.0
-    q = np.array([q1, q2, q3, q4])
-    if side == "right":
-        q[1:3] *= -1
-    return q
+    s, e, w = (np.asarray(v, dtype=float)[None] for v in (shoulder, elbow, wrist))
+    return arm_angles_batch(s, e, w, np.asarray(R_torso, dtype=float)[None], side)[0]
 
 
 def torso_frames(shoulder_left: np.ndarray, shoulder_right: np.ndarray,
                  up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
-    """`torso_frame` of every frame at once: (n, 3) shoulders in, (n, 3, 3) rotations out."""
+    """`torso_frame` of every frame at once: (n, 3) shoulders in, (n, 3, 3) rotations out
+    (columns x forward, y left, z up; y = (0, 1, 0) where the shoulders coincide).
+    """
     up = np.asarray(up, dtype=float) / np.linalg.norm(up)
     y = np.asarray(shoulder_left, dtype=float) - np.asarray(shoulder_right, dtype=float)
     y = y - (y @ up)[:, None] * up
@@ -65,7 +44,9 @@ def torso_frames(shoulder_left: np.ndarray, shoulder_right: np.ndarray,
 def arm_angles_batch(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
                      R_torso: np.ndarray, side: str) -> np.ndarray:
     """`arm_angles` of every frame at once: (n, 3) points and (n, 3, 3) torso rotations in,
-    (n, 4) angles out (a recording's frames without a Python loop over them).
+    (n, 4) angles out (zeros where a segment has no length). In the torso frame the upper
+    arm u gives flexion and abduction, the angle between u and the forearm f the elbow,
+    and f's azimuth after flexion and abduction the humeral rotation.
     """
     s, e, w = (np.asarray(v, dtype=float) for v in (shoulder, elbow, wrist))
     u = np.einsum("nji,nj->ni", R_torso, e - s)  # R^T (e - s)

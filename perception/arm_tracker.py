@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.arm_angles import arm_angles
+from perception.arm_angles import arm_angles_batch
 from perception.arm_from_depth import (
     FOREARM_TO_HAND_CENTRE,
     UPPER_ARM,
@@ -141,12 +141,13 @@ class ArmParticleFilter:
             ref = np.cross(u, [0.0, 1.0, 0.0])
         e1 = ref / np.linalg.norm(ref)
         e2 = np.cross(u, e1)
-        out = []
-        for phi in np.linspace(-np.pi, np.pi, self.config.swivels, endpoint=False):
-            elbow = shoulder + x * u + r * (np.cos(phi) * e1 + np.sin(phi) * e2)
-            wrist = elbow + (hand - elbow) * (FOREARM / FOREARM_TO_HAND_CENTRE)
-            out.append(arm_angles(shoulder, elbow, wrist, self.R_body, self.side))
-        return np.clip(np.array(out), Q_MIN, Q_MAX)
+        phi = np.linspace(-np.pi, np.pi, self.config.swivels, endpoint=False)[:, None]
+        elbow = shoulder + x * u + r * (np.cos(phi) * e1 + np.sin(phi) * e2)
+        wrist = elbow + (hand - elbow) * (FOREARM / FOREARM_TO_HAND_CENTRE)
+        n = len(elbow)
+        q = arm_angles_batch(np.broadcast_to(shoulder, (n, 3)), elbow, wrist,
+                             np.broadcast_to(self.R_body, (n, 3, 3)), self.side)
+        return np.clip(q, Q_MIN, Q_MAX)
 
     # -- likelihood --------------------------------------------------------------------------
     def _log_likelihood(self, q: np.ndarray, frame: DepthFrame, shoulder: np.ndarray, H: float,
