@@ -14,8 +14,9 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-# right, down, down-right, down-left neighbours (each undirected edge once)
-_OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1))
+# the 8 neighbours in row-major order: a node's neighbours then have increasing node
+# indices, so the CSR rows come out sorted (scipy's canonical form) without a sort
+_OFFSETS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
 @dataclass
@@ -57,30 +58,28 @@ def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
         cut_m: edges longer than this [m] are left out (depth jumps).
     """
     hg, wg = mask_grid.shape
-    node_of = np.full((hg, wg), -1, dtype=np.int64)
+    wp = wg + 2  # the grids below are padded by one cell, so every neighbour exists
+    node_pad = np.full((hg + 2) * wp, -1, dtype=np.int32)
     r, c = np.nonzero(mask_grid)
     n = len(r)
-    node_of[r, c] = np.arange(n)
+    flat = (r + 1) * wp + (c + 1)
+    node_pad[flat] = np.arange(n, dtype=np.int32)
     pts = points_grid[r, c]
-    src, dst, w = [], [], []
-    for dr, dc in _OFFSETS:
-        r2, c2 = r + dr, c + dc
-        ok = (r2 < hg) & (c2 >= 0) & (c2 < wg)
-        a = np.nonzero(ok)[0]
-        b = node_of[r2[a], c2[a]]
-        keep = b >= 0
-        a, b = a[keep], b[keep]
-        dist = np.linalg.norm(pts[a] - pts[b], axis=1)
-        keep = dist < cut_m
-        src.append(a[keep])
-        dst.append(b[keep])
-        w.append(np.maximum(dist[keep], 1e-6))  # 0 would mean "no edge" to csgraph
-    src_a, dst_a, w_a = np.concatenate(src), np.concatenate(dst), np.concatenate(w)
-    # both directions stored once here, so each Dijkstra runs directed (scipy would
+    coords = np.zeros((3, (hg + 2) * wp))
+    coords.reshape(3, hg + 2, wp)[:, 1:-1, 1:-1] = np.moveaxis(points_grid, 2, 0)
+    # per node and direction: the neighbour and the 3-D edge length (absent or cut: dropped)
+    nb_flat = flat[:, None] + np.array([dr * wp + dc for dr, dc in _OFFSETS])[None, :]
+    nbr = node_pad[nb_flat]
+    dx, dy, dz = (xk[nb_flat] - xk[flat][:, None] for xk in coords)
+    dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+    edge = (nbr >= 0) & (dist < cut_m)
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.count_nonzero(edge, axis=1), out=indptr[1:])
+    # both directions of every edge are stored, so each Dijkstra runs directed (scipy would
     # otherwise symmetrise the matrix on every call: most of a local search's cost)
-    m = csr_matrix((np.concatenate([w_a, w_a]), (np.concatenate([src_a, dst_a]),
-                                                  np.concatenate([dst_a, src_a]))), shape=(n, n))
-    m.sort_indices()
+    m = csr_matrix((np.maximum(dist[edge], 1e-6), nbr[edge], indptr), shape=(n, n))  # 0: no edge
+    m.has_sorted_indices = True
+    node_of = node_pad.reshape(hg + 2, wp)[1:-1, 1:-1].astype(np.int64)
     return BodyGraph(r * stride, c * stride, pts, m, node_of, stride)
 
 
