@@ -49,6 +49,7 @@ class TrackerConfig:
     leg_cut_fraction: float = 0.30  # drop points below this fraction of the head height
     min_hand_px_area_m2: float = 0.002  # hand blobs smaller than this are noise [m^2]
     max_hand_px_area_m2: float = 0.025  # larger: a torso corner, not a hand [m^2]
+    likely_hand_max_m2: float = 0.015  # larger candidates are chosen only after the others [m^2]
     facing_world: tuple[float, float, float] | None = None  # operator's facing; None: toward camera
     palm_bias_m: float = 0.014  # surface-to-centre offset of an open palm along the view ray
     assoc_max_m: float = 0.35  # previous-hand association radius
@@ -331,8 +332,11 @@ class HandTracker:
                 candidates.append(cand_hand)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
-        # blobs cut off before the body first, then by how far along the body they are
-        candidates.sort(key=lambda h: -h.priority)
+        # blobs cut off before the body first, then the hand-sized ones (a hand and the
+        # wrist with it are up to ~135 cm^2; most larger candidates are elbows, knees and
+        # forearms: 5 of 751 true hands against 106 of 310 others over 150 cm^2 on the
+        # training operators), then by how far along the body they are
+        candidates.sort(key=lambda h: (-h.priority, h.area_m2 > cfg.likely_hand_max_m2))
         chosen: list[Hand] = []
         for h in candidates:
             if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10 for c in chosen):
