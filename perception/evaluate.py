@@ -92,7 +92,7 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         op = operator(op_i)
         s = sample_front(rng, resolution, op)
         rf = SceneRenderer(s.camera, SceneConfig(noise=_noise(noise_mm))).render(op, s.pose, rng=rng)
-        ours.tracker.reset()
+        ours.reset()  # independent frames: no hands or posture labels carried over
         res = ours.process(rf.frame)
         for k, v in res.stage_ms.items():
             stage.setdefault(k, []).append(v)

@@ -50,6 +50,13 @@ class Perception:
         self.posture_hold_frames = 2  # a new label must be seen this often before it is reported
         self._label: dict[str, tuple[str, float, int]] = {}  # side -> (label, conf, streak)
 
+    def reset(self) -> None:
+        """Forget everything carried between frames: the previous hands and the debounced
+        palm/fist labels (a new sequence, or frames that are not one).
+        """
+        self.tracker.reset()
+        self._label = {}
+
     def process(self, frame: DepthFrame) -> FrameResult:
         """Track and classify one frame."""
         t0 = time.perf_counter()

@@ -65,6 +65,24 @@ def test_a_scripted_session_keeps_left_and_right_apart_and_follows_the_hand(post
     assert np.mean(postures) > 0.9  # palm and fist told apart
 
 
+def test_reset_forgets_the_debounced_posture_of_the_previous_frame(posture_model):
+    """Independent frames (an evaluation): after `reset` each hand's reported posture, and the
+    surface bias that follows it, is this frame's classification, not the last operator's."""
+    from perception.posture import hand_crop
+
+    per = Perception(posture_model)
+    checked = 0
+    for _s, rf in _random_scenes(24, 9):
+        per.reset()
+        res = per.process(rf.frame)
+        for h in res.hands.values():
+            if h.detected:
+                label, _ = posture_model.predict(hand_crop(rf.frame.depth, *h.pixels))
+                assert h.posture == label
+                checked += 1
+    assert checked > 20
+
+
 def test_dump_line_has_the_documented_fields():
     s, rf = next(_random_scenes(1, 9))
     res = Perception().process(rf.frame)
