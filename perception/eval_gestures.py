@@ -38,6 +38,20 @@ def _rates(y: np.ndarray, p: np.ndarray) -> dict:
     return out
 
 
+def late_oracle_tp(seqs, lags=(1, 2, 3)) -> dict:
+    """Per-class TP of an oracle that knows every frame's true state but reports it `lag`
+    frames late: the ceiling of a causal classifier that needs `lag` frames of motion to
+    see a change (the short preparation and retraction phases bound it the most).
+    """
+    y = np.concatenate([lab for _, lab in seqs])
+    out = {}
+    for lag in lags:
+        p = np.concatenate([np.r_[np.full(min(lag, len(lab)), lab[0]), lab[:-lag]][:len(lab)]
+                            for _, lab in seqs])
+        out[str(lag)] = {s: r["tp"] for s, r in _rates(y, p).items()}
+    return out
+
+
 def _online(clf, seqs, debounce=None) -> np.ndarray:
     """Frame labels of each sequence run online (a debounced null keeps the previous label)."""
     if debounce is None:
@@ -76,6 +90,7 @@ def five_state_depth(quick: bool = False) -> dict:
         clf = FiveStateClassifier(FiveStateConfig(feedback=fb)).fit(train_a, train_b if fb else None)
         res[name] = _rates(y, _online(clf, test))
         res[name + "_debounced"] = _rates(y, _online(clf, test, (7, 5)))
+    res["late_oracle_tp"] = late_oracle_tp(test)
     pf_ms = np.concatenate([s.pf_ms for s in test_s])
     res["arm_angles_deg"] = {"particle_filter": angle_errors_deg(test_s, "q_pf"),
                              "analytic": angle_errors_deg(test_s, "q_analytic")}
@@ -200,6 +215,11 @@ def markdown(res: dict) -> str:
         a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["without_rbf_debounced"][s]
         lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
                      f"| {sk['with_rbf'][s]['tp']} |")
+    late = fd["late_oracle_tp"]
+    lines += ["", "ceiling: TP of the true states reported late (a causal classifier's latency)", "",
+              "| state | " + " | ".join(f"{k} frame{'s' if k != '1' else ''} late" for k in late) + " |",
+              "| --- |" + " --- |" * len(late)]
+    lines += [f"| {s} | " + " | ".join(str(late[k][s]) for k in late) + " |" for s in STATES]
     pf, an = fd["arm_angles_deg"]["particle_filter"], fd["arm_angles_deg"]["analytic"]
     lines += ["", "| arm angles vs truth [deg] p50 / p95 | q1 | q2 | q3 | q4 | frames with angles |",
               "| --- | --- | --- | --- | --- | --- |"]

@@ -62,6 +62,15 @@ def test_five_states_are_told_apart_on_operators_never_seen(classifiers):
             assert np.mean(p[y == i] == i) > 0.5, state
 
 
+def test_the_late_oracle_loses_its_lag_at_the_start_of_every_phase():
+    """A state reported k frames late misses the first k frames of each phase: TP = (L - k) / L."""
+    from perception.eval_gestures import late_oracle_tp
+
+    lab = np.repeat([0, 1, 2, 3, 4, 0], [10, 5, 10, 10, 5, 10])
+    tp = late_oracle_tp([(None, lab)], lags=(2,))["2"]
+    assert tp == {"idle": 0.9, "preparation": 0.6, "pointing": 0.8, "hello": 0.8, "retraction": 0.6}
+
+
 def test_online_update_matches_the_batch_run_and_the_filter_debounces(classifiers):
     clf = classifiers[True]
     q, _ = operator_sequences(300)[0]
