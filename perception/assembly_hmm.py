@@ -23,8 +23,9 @@ from sklearn.cluster import KMeans
 from perception.assembly_motion import GESTURES
 from perception.join_screw import JoinScrew
 
-FEATURE_VERSION = 4  # 2: top-view depth routes in the operator's frame / head height;
-# 3: + the join/screw separator; 4: + the margin over the no-gesture model
+FEATURE_VERSION = 5  # 2: top-view depth routes in the operator's frame / head height;
+# 3: + the join/screw separator; 4: + the margin over the no-gesture model;
+# 5: the tracker keeps the image parts cut off the body (edge-on hands)
 
 
 class AssemblyClassifier:

@@ -92,9 +92,9 @@ def _cached_posture(path: Path) -> PostureClassifier | None:
         return None
 
 
-def default_assembly_model(operators: int = 6, repeats: int = 2):
+def default_assembly_model(operators: int = 8, repeats: int = 2):
     """Load the cached default assembly classifier (k-means + HMMs on top-view depth routes),
-    or render, track and train it (~45 s on 2 cores) and cache it.
+    or render, track and train it (~3 min here) and cache it.
     """
     from tqdm import tqdm
 

@@ -39,6 +39,7 @@ class TopViewConfig:
     base: TrackerConfig = None  # type: ignore[assignment]
     cut_m: float = 0.10  # edges longer than this are cut (flying pixels between hand and table)
     bridge_gap_m: float = 0.25  # parts cut off by a depth jump are joined across gaps this small
+    min_part_cells: int = 8  # image parts apart from the body with this many grid cells are kept
     flying_m: float = 0.03  # a pixel this far from both its nearest and farthest neighbour flies
     head_depth_m: float = 0.10  # the head: body points within this of the highest one
     below_head_m: float = 0.20  # a hand lies at least this far below the top of the head
@@ -112,9 +113,15 @@ class TopViewTracker(HandTracker):
         n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
         if n_lab < 2:
             return empty
-        body2d = lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        if np.count_nonzero(body2d) < 30:
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        if areas.max() < 30:
             return empty
+        # the body, and the parts that depth steps cut off it in the image too (a hand seen
+        # edge-on loses its wrist to the flying-pixel filter): the graph joins them across
+        # their 3-D gaps (`bridge_components`) or leaves them unreachable from the head
+        keep = np.r_[False, areas >= top_cfg.min_part_cells]
+        keep[1 + int(np.argmax(areas))] = True
+        body2d = keep[lab]
         t1 = time.perf_counter()
         graph = build_graph(grid_pts, body2d, stride, top_cfg.cut_m)
         ms["graph"] = (time.perf_counter() - t1) * 1e3

@@ -169,3 +169,31 @@ def test_eval_perception_quick_writes_the_documented_keys(tmp_path):
     assert set(run["posture"]) == {"sift_bow_svm", "ours"}
     assert set(run["ms_per_frame"]) >= {"p50", "p99"}
     assert (tmp_path / "perception.md").exists() and (tmp_path / "perception_examples.png").exists()
+
+
+def test_top_view_finds_both_hands_through_joins_and_screws():
+    """Seen from above, a hand held edge-on (the join's and the screw's grip) is a strip a
+    few pixels wide whose wrist the flying-pixel filter cuts off the forearm in the image:
+    the tracker keeps such cut-off parts, so the hand, not the forearm's end, is found."""
+    from perception.assembly_depth import OperatorStyle, TopView, TopViewFeatures
+    from perception.assembly_motion import gesture_angles
+    from perception.human import Operator
+
+    view = TopView()
+    near = {"left": [], "right": []}
+    for o in (300, 301):
+        style = OperatorStyle.random(o, view.operator_x)
+        rng = np.random.default_rng(123_000 + o)
+        op, feats = Operator(style.body), TopViewFeatures(view, seed=o)
+        for g in ("G3", "G4"):
+            ql, qr = gesture_angles(g, rng, rng.uniform(0.6, 1.4), style.amp, fps=view.fps)
+            feats.reset()
+            for a, b in zip(ql, qr):
+                _, rf, res = feats.frame(op, style.pose(a, b))
+                for side, found in near.items():
+                    h = res.hands[side]
+                    found.append(h.detected and np.linalg.norm(h.p_world - rf.hands[side].centre) < 0.06)
+    assert len(near["right"]) > 80
+    for side, found in near.items():
+        assert np.mean(found) > 0.72, side  # 0.88 and 0.78 here; 0.62 for the right hand when
+        # only the largest image part was kept (the forearm's end taken for the hand)
