@@ -63,7 +63,9 @@ class CellConfig:
     step_s: float = 2.5  # first guess of a step (rest + gesture) [s], then measured per gesture
     away_s: float = 1.5  # no hand seen this long: the operator has left
     pause_s: float = 6.0  # no step change this long (and not waiting for a part): a pause
-    horizon: int = 3  # takes planned ahead
+    # takes planned ahead, from the one under way: 4, so that while the two slots hold the
+    # parts of the next two takes, the two after them (one per slot) are both in the plan
+    horizon: int = 4
     # anticipative: when a fetch starts. "asap": as soon as the arm is free and a planned
     # take's slot is free (or it can be picked ahead); "latest": at its latest start time,
     # just in time. Measured on the scenario: with one arm about as fast as the operator,
@@ -356,34 +358,46 @@ class AssemblyCell:
         """
         x = takes[0]
         slot_x = TAKES[x[1]][1]
-        others = [f for f in free if TAKES[f[1]][1] != slot_x]
-        x_free = bool(free) and free[0] == x
+        others = [f for f in takes if TAKES[f[1]][1] != slot_x]
         if not others:
             return x  # nothing else to do (picked ahead if its slot is busy)
         y = others[0]
+        x_free, y_free = x in free, y in free
         F, margin = self.fetch_duration, self.config.margin_s
         pick, place = 0.55 * F, 0.45 * F  # feeder -> lifted part; lifted part -> slot, back
-        if x_free:
-            t_free = 0.0
-        else:
-            # the slot frees once the operator has taken the part in it: the take before in
-            # the same slot (under way now when it is not among the upcoming ones)
-            before = [t for _c, k, t in upcoming if TAKES[k][1] == slot_x and t < x[2]]
-            t_free = (before[-1] if before else 0.0) + 0.5 * self.step_duration(self.task[x[1]])
+        t_x, t_y = self._slot_free_in(x, x_free, upcoming), self._slot_free_in(y, y_free, upcoming)
         win_x = self._sweep_windows(slot_x, steps)
         win_y = self._sweep_windows(TAKES[y[1]][1], steps)
         need_x, need_y = x[2] - margin, y[2] - margin
         # order A: x first (placed once its slot is free and open), then y
-        ax = self._open_at(max(pick, t_free), win_x) + place
-        ay = self._open_at(ax + pick, win_y) + place
+        ax = self._open_at(max(pick, t_x), win_x) + place
+        ay = self._open_at(max(ax + pick, t_y), win_y) + place
         late_a = max(0.0, ax - need_x, ay - need_y)
         # order B: y first, then x
-        by = self._open_at(pick, win_y) + place
-        bx = self._open_at(max(by + pick, t_free), win_x) + place
+        by = self._open_at(max(pick, t_y), win_y) + place
+        bx = self._open_at(max(by + pick, t_x), win_x) + place
         late_b = max(0.0, by - need_y, bx - need_x)
-        if x_free:
-            return y if late_b < late_a else x
-        return x if late_a < late_b else y
+        if late_a != late_b:
+            return x if late_a < late_b else y
+        # neither order late (or both as late): as soon as it can ("asap"), the order that has
+        # both parts in place sooner, so the arm does not stand holding a part while the other
+        # slot is free; then the part whose slot is free, then the next take's
+        end_a, end_b = max(ax, ay), max(bx, by)
+        if self.config.start == "asap" and end_a != end_b:
+            return x if end_a < end_b else y
+        return y if y_free and not x_free else x
+
+    def _slot_free_in(self, take: tuple[int, int, float], is_free: bool, upcoming: list) -> float:
+        """Seconds until the slot of `take` is free: now if it is, else once the operator has
+        taken the part in it, that of the take before in the same slot (under way now when it
+        is not among the upcoming ones), halfway through that step.
+        """
+        if is_free:
+            return 0.0
+        slot = TAKES[take[1]][1]
+        before = [(t, k) for _c, k, t in upcoming if TAKES[k][1] == slot and t < take[2]]
+        t0, k0 = before[-1] if before else (0.0, self.step)
+        return t0 + 0.5 * self.step_duration(self.task[k0])
 
     def slot_open(self, slot: str) -> bool:
         """May the arm go down to `slot` now? Not while the operator's hands are, or are about

@@ -248,6 +248,23 @@ def test_the_other_claws_part_comes_first_when_the_slot_stays_busy_for_long():
     assert cell.decide(now, robot_busy=False) == Job("c2", "left", 1, 1)
 
 
+def test_the_part_whose_slot_frees_first_is_picked_ahead_while_both_slots_are_full():
+    """Both trays full: c2 of cycle 0 (being taken now, G2 under way) and c3 (taken at step
+    4, three steps on). The arm's next fetch is for cycle 1: c2 goes first, held until the
+    left tray frees in a second; c1 first would hold the arm ~6 s over the feeder while the
+    left tray stood empty, and put both parts in place later (10 s against 14 s here).
+    """
+    step_s = 2.0
+    cell = AssemblyCell(CellConfig(policy="anticipative", step_s=step_s, fetch_s=5.0,
+                                   margin_s=1.0, sweeps={}))
+    _step(cell, 0.0, 0, "G1")
+    for job in (Job("c1", "right", 0, 0), Job("c2", "left", 1, 0), Job("c3", "right", 4, 0)):
+        cell.stage(job, 0.0)
+    _step(cell, step_s, 1, "G2")  # c1 taken; the operator reaches for c2 now
+    assert cell.placed == {"right": Job("c3", "right", 4, 0), "left": Job("c2", "left", 1, 0)}
+    assert cell.decide(step_s + 0.1, robot_busy=False) == Job("c2", "left", 1, 1)
+
+
 def test_staged_parts_are_not_fetched_again():
     cell = AssemblyCell(CellConfig(policy="anticipative"))
     cell.stage(Job("c1", "right", 0, 0), 0.0)
