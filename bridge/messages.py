@@ -20,6 +20,7 @@ import orjson
 from bridge.errors import GesturearmError
 
 SCHEMA_VERSION = 1
+TRAY_SLOTS = ("right", "left")  # the handover trays, in the order RobotState lists them
 MAX_PAYLOAD_BYTES = 64 * 1024
 MAX_ABS_POSITION_M = 20.0  # a sane range for any position in the world frame
 QUAT_NORM_TOL = 1e-3
@@ -230,6 +231,9 @@ class RobotState:
     # [m] world x, y, z of points along the arm (base to TCP), flat; lets a camera that sees
     # the robot leave it out of the operator's body (robot self-filtering)
     arm_points: tuple[float, ...] = ()
+    # the handover trays' presence sensors, in TRAY_SLOTS order: 1 a part lies on it, 0 none;
+    # () a robot without trays. Tells the top view's recogniser whether a take took a part
+    tray_parts: tuple[int, ...] = ()
 
     @classmethod
     def _check(cls, d: dict) -> dict:
@@ -237,7 +241,13 @@ class RobotState:
         if not isinstance(pts, (list, tuple)) or len(pts) % 3 or len(pts) > 3 * MAX_ARM_POINTS:
             _fail("wrong_type", f"'arm_points' must be a flat list of x, y, z triples "
                                 f"(at most {MAX_ARM_POINTS} points)")
+        trays = d["tray_parts"]
+        if not isinstance(trays, (list, tuple)) or len(trays) not in (0, len(TRAY_SLOTS)) or \
+                any(type(v) is not int or v not in (0, 1) for v in trays):
+            _fail("wrong_type", f"'tray_parts' must be [] or {len(TRAY_SLOTS)} values 0 or 1 "
+                                f"(trays {', '.join(TRAY_SLOTS)}), got {trays!r}")
         return dict(
+            tray_parts=tuple(trays),
             arm_points=_vec(d, "arm_points", len(pts), MAX_ABS_POSITION_M),
             stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"), q=_vec(d, "q", 7, 2 * math.pi),
             dq=_vec(d, "dq", 7, 20.0), tcp_position=_vec(d, "tcp_position", 3, MAX_ABS_POSITION_M),

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bridge.messages import AssemblyStep, HandState, RobotState
+from bridge.messages import TRAY_SLOTS, AssemblyStep, HandState, RobotState
 from perception.assembly_hmm import AssemblyClassifier
 from perception.assembly_online import AssemblyRecognizer, StepEstimate
 from perception.frame import DepthFrame
@@ -45,8 +45,12 @@ class AssemblyPerception:
         self.seq = 0
 
     def on_robot(self, msg: RobotState) -> None:
-        """The newest RobotState: its arm is left out of the operator's body."""
+        """The newest RobotState: its arm is left out of the operator's body, its trays'
+        sensors tell the recogniser whether a take took a part.
+        """
         self.tracker.set_robot(np.reshape(msg.arm_points, (-1, 3)) if msg.arm_points else None)
+        self.recognizer.set_trays({t: bool(v) for t, v in zip(TRAY_SLOTS, msg.tray_parts)}
+                                  if msg.tray_parts else None)
 
     def process(self, frame: DepthFrame) -> AssemblyOutput:
         """Track, recognise, and build the messages of one frame."""

@@ -26,7 +26,11 @@ away from it. `AssemblyRecognizer.update(feature)`, once per top-view frame:
    step was rejected or uncertain (the expected gesture may have been it, seen
    badly, e.g. behind the robot's arm), the next step's gesture is taken as
    it stands: both steps are done ("skipped"), and the tracker keeps its place
-   instead of waiting for a gesture the operator has already made.
+   instead of waiting for a gesture the operator has already made;
+5. a take (G1, G2) takes a part: when the cell tells which trays hold one
+   (`set_trays`, from its tray sensors), a take gesture after which no part
+   left its tray since that tray's last take is "no_take" (the hand came back
+   empty: a reach toward the robot, a feint), and the step stays.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from perception.assembly_hmm import AssemblyClassifier
 from perception.assembly_motion import TASK
 
 _ENDS = np.r_[15:18, 33:36]  # the hand ends of the two routes in the 36-number feature
+TAKE_TRAY = {"G1": "right", "G2": "left"}  # the tray each take gesture takes its part from
 
 
 @dataclass
@@ -53,7 +58,7 @@ class StepEstimate:
     progress: float  # [0, 1] of the gesture under way (0 when none)
     active: bool  # the expected step's gesture is under way
     event: str = ""  # "", "step_done", "skipped", "out_of_order", "repeated", "rejected",
-    # "uncertain"
+    # "uncertain", "no_take"
 
 
 class AssemblyRecognizer:
@@ -80,7 +85,28 @@ class AssemblyRecognizer:
         self._seg: list[np.ndarray] = []
         self._moving, self._above, self._below = False, 0, 0
         self._missed = False  # a motion at this step was rejected or uncertain
+        self._trays: dict[str, bool] | None = None  # tray -> holds a part (None: not told)
+        self._took = dict.fromkeys(TAKE_TRAY.values(), False)  # a part left it since its take
         self.last = StepEstimate("none", 0, 0, 1.0, 0.0, False)
+
+    def set_trays(self, parts: dict[str, bool] | None) -> None:
+        """The trays' presence sensors (tray -> a part lies on it), or None: not known (then
+        take gestures are not checked). Call it before each frame's `update`.
+        """
+        if parts is None:
+            self._trays = None
+            return
+        if set(parts) != set(self._took):
+            raise ValueError(f"trays must be {sorted(self._took)}, got {sorted(parts)}")
+        for tray, has in parts.items():
+            if self._trays is not None and self._trays[tray] and not has:
+                self._took[tray] = True
+        self._trays = {t: bool(v) for t, v in parts.items()}
+
+    def _empty_handed(self, label: str) -> bool:
+        """A take gesture after which no part left its tray (known only with `set_trays`)."""
+        tray = TAKE_TRAY.get(label)
+        return tray is not None and self._trays is not None and not self._took[tray]
 
     def _scores(self, frames: list[np.ndarray],
                 final: bool = False) -> tuple[str, float, dict[str, float]]:
@@ -136,6 +162,8 @@ class AssemblyRecognizer:
                 if label not in ("none", self.task[self.step]) and conf < self.deviate_conf \
                         and not after_miss:
                     event = "uncertain"  # not sure enough to leave the task's order
+                elif self._empty_handed(label):
+                    event = "no_take"  # no part went: whatever the motion was, no take
                 else:
                     event = self._advance(label)
                 if event in ("rejected", "uncertain"):
@@ -169,6 +197,9 @@ class AssemblyRecognizer:
         return "out_of_order"
 
     def _next(self) -> None:
+        tray = TAKE_TRAY.get(self.task[self.step])
+        if tray is not None:
+            self._took[tray] = False  # this take is done: the tray's next part is another's
         self.step += 1
         if self.step == len(self.task):
             self.step, self.cycle = 0, self.cycle + 1

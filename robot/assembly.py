@@ -25,6 +25,8 @@ Policies:
 Unusual events, each with its reaction (all logged, counted, published):
 - low_confidence: a step below `min_confidence` is not acted on (the plan stays);
 - out_of_order / repeated: logged; the plan keeps to the task (no extra part);
+- no_take (a take gesture after which no part left its tray: a reach, a feint; the
+  recogniser tells it from the trays' sensors): logged; the plan keeps to the task;
 - skipped: the plan follows the recogniser to the new step; a part placed for
   a skipped take stays in its slot and serves the next one;
 - operator_away (no hand seen for `away_s`): no new fetch; one under way ends
@@ -146,6 +148,9 @@ class AssemblyCell:
             return
         if event in ("out_of_order", "repeated"):
             self._event(event, f"{msg.gesture} logged, plan kept to step {self.step}")
+        elif event == "no_take":
+            self._event(event, f"{msg.gesture} took no part from its tray: plan kept to "
+                               f"step {self.step}")
         # the recogniser only moves on through the task: a smaller index is the next cycle
         new_cycle = self.cycle + (1 if msg.step_index < self.step else 0)
         if (msg.step_index, new_cycle) != (self.step, self.cycle):

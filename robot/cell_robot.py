@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from bridge.messages import HandState, RobotState
+from bridge.messages import TRAY_SLOTS, HandState, RobotState
 from robot.assembly import Job
 from robot.controller import Controller, ControllerConfig
 from robot.handover import (
@@ -219,7 +219,8 @@ class CellRobot:
         return RobotState(now_ns, seq, tuple(float(v) for v in self.q_cmd), (0.0,) * 7,
                           tuple(float(v) for v in tcp), tuple(float(v) for v in self.quat),
                           float(self.finger), "servo", self.phase,
-                          arm_points=tuple(float(v) for v in pts.ravel()))
+                          arm_points=tuple(float(v) for v in pts.ravel()),
+                          tray_parts=tuple(int(self.part_in_slot(s)) for s in TRAY_SLOTS))
 
     def stage(self, component: str, slot: str) -> None:
         """Put a part on the slot's tray directly (the cell starts with loaded trays)."""

@@ -91,7 +91,7 @@ def test_low_confidence_step_is_not_acted_on():
     assert cell.step == 0 and cell.log.counts["low_confidence"] == 1
 
 
-@pytest.mark.parametrize("event", ["out_of_order", "repeated"])
+@pytest.mark.parametrize("event", ["out_of_order", "repeated", "no_take"])
 def test_out_of_order_and_repeated_steps_keep_the_plan(event):
     cell = AssemblyCell()
     for k in range(3):

@@ -235,9 +235,11 @@ class _ScriptedScorer:
         self.script = list(script)
 
 
-def _track(script):
+def _track(script, takes=None):
     """Feed one motion per scripted (label, confidence) through AssemblyRecognizer's
-    segmentation (hands 0.3 m off rest for 10 frames); returns the events."""
+    segmentation (hands 0.3 m off rest for 10 frames); returns the events. `takes`: per
+    motion, the trays whose part the hand takes half-way through it (the robot has put a
+    part on every tray before each motion); None: the recogniser is told nothing of trays."""
     from perception.assembly_online import _ENDS, AssemblyRecognizer
 
     clf = _ScriptedScorer(script)
@@ -245,8 +247,13 @@ def _track(script):
     rec._scores = lambda frames, final=False: (  # noqa: E731 - the classifier's verdicts
         clf.script.pop(0) + ({},) if final else ("none", 1.0, {}))
     events = []
-    for _ in range(len(script)):
+    for i in range(len(script)):
+        trays = {"right": True, "left": True}
         for k in range(30):
+            if takes is not None:
+                if k == 10:
+                    trays.update(dict.fromkeys(takes[i], False))
+                rec.set_trays(trays)
             f = np.zeros(36)
             f[_ENDS] = 0.3 if 5 <= k < 15 else 0.0
             e = rec.update(f)
@@ -267,3 +274,23 @@ def test_after_a_missed_motion_the_next_steps_gesture_keeps_the_tracker_in_place
     ev = _track([("G1", 1.0), ("G2", 1.0), ("G4", 0.7), ("G3", 1.0)])
     assert ev == [("step_done", "G1", 1), ("step_done", "G2", 2), ("uncertain", "G4", 2),
                   ("step_done", "G3", 3)]
+
+
+def test_a_take_gesture_that_takes_no_part_is_no_take():
+    """The operator reaches toward the right tray like a take (G1) but comes back empty
+    (its part stays on the tray, the tray sensor says so), then takes it. Told the trays,
+    the recogniser does not call the reach the take: the step stays, and the real take
+    completes it; without the trays the reach completes the step and the take reads as a
+    repeat. A take whose part went completes its step as before, also through a skip."""
+    script = [("G1", 1.0), ("G1", 1.0), ("G2", 1.0)]
+    ev = _track(script, takes=[(), ("right",), ("left",)])
+    assert ev == [("no_take", "G1", 0), ("step_done", "G1", 1), ("step_done", "G2", 2)]
+    assert _track(script) == [("step_done", "G1", 1), ("repeated", "G1", 1),
+                              ("step_done", "G2", 2)]
+    # the take of the left part seen, that of the right missed (rejected): both are done
+    ev = _track([("none", 0.9), ("G2", 1.0), ("G3", 1.0)],
+                takes=[("right",), ("left",), ()])
+    assert ev == [("rejected", "none", 0), ("skipped", "G2", 2), ("step_done", "G3", 3)]
+    from perception.assembly_online import AssemblyRecognizer
+    with pytest.raises(ValueError, match="trays"):
+        AssemblyRecognizer(_ScriptedScorer([])).set_trays({"middle": True})

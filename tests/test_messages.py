@@ -167,6 +167,18 @@ def test_every_encoded_message_fits_its_published_json_schema():
         jsonschema.validate(bad, schema_for(HandState))
 
 
+@pytest.mark.parametrize("trays", [[1], [1, 0, 1], [2, 0], [True, False], [0.0, 1.0], "10"])
+def test_robot_state_tray_parts_are_checked(trays):
+    ok = RobotState(7, 8, (0.0,) * 7, (0.0,) * 7, (0.6, 0.0, 0.3), (0.0, 0.0, 0.0, 1.0),
+                    0.03, "servo", "ok", tray_parts=(1, 0))
+    assert decode(encode(ok)).tray_parts == (1, 0)
+    d = to_dict(ok)
+    d["tray_parts"] = trays
+    with pytest.raises(InvalidMessage, match="tray_parts") as err:
+        decode(json.dumps(d).encode())
+    assert err.value.reason == "wrong_type"
+
+
 @pytest.mark.parametrize("points, reason", [
     ([0.1, 0.2], "wrong_type"),  # not x, y, z triples
     ([0.0] * 3 * 17, "wrong_type"),  # more points than an arm has
