@@ -16,7 +16,8 @@ from bridge import messages as m
 _CHOICES = {
     ("HandState", "side"): m.SIDES, ("HandState", "posture"): m.POSTURES,
     ("GestureState", "side"): m.SIDES, ("GestureState", "state"): m.GESTURE_STATES,
-    ("AssemblyStep", "gesture"): m.ASSEMBLY_GESTURES, ("RobotState", "mode"): m.ROBOT_MODES,
+    ("AssemblyStep", "gesture"): m.ASSEMBLY_GESTURES, ("AssemblyStep", "event"): m.STEP_EVENTS,
+    ("RobotState", "mode"): m.ROBOT_MODES,
     ("RobotCommand", "command"): m.COMMANDS, ("CellState", "state"): m.CELL_STATES,
     ("CellState", "previous"): m.CELL_STATES, ("CellState", "policy"): m.CELL_POLICIES,
 }

@@ -30,6 +30,9 @@ SIDES = ("left", "right")
 POSTURES = ("palm", "fist", "unknown")
 GESTURE_STATES = ("idle", "preparation", "pointing", "hello", "retraction")
 ASSEMBLY_GESTURES = ("none", "G1", "G2", "G3", "G4", "G5")
+# the recogniser's verdict on a gesture that just ended ("" on every other frame)
+STEP_EVENTS = ("", "step_done", "skipped", "out_of_order", "repeated", "rejected", "uncertain",
+               "no_take")
 # the motor-hose task both sides follow: take in the right claw, in the left, join, screw,
 # take again, join, screw, put in the box (AssemblyStep.step_index indexes it)
 ASSEMBLY_TASK = ("G1", "G2", "G3", "G4", "G1", "G3", "G4", "G5")
@@ -203,6 +206,7 @@ class AssemblyStep:
     step_index: int
     confidence: float
     progress: float = 0.0  # [0, 1] how far the current gesture has gone
+    event: str = ""  # STEP_EVENTS: what the recogniser made of a gesture that just ended
 
     @classmethod
     def _check(cls, d: dict) -> dict:
@@ -210,6 +214,7 @@ class AssemblyStep:
             stamp_ns=_int(d, "stamp_ns"), seq=_int(d, "seq"),
             gesture=_str(d, "gesture", ASSEMBLY_GESTURES), step_index=_int(d, "step_index"),
             confidence=_float(d, "confidence", 0.0, 1.0), progress=_float(d, "progress", 0.0, 1.0),
+            event=_str(d, "event", STEP_EVENTS),
         )
 
 

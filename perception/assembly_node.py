@@ -63,5 +63,6 @@ class AssemblyPerception:
             hands.append(hand_state(res.hands[side], side, frame.stamp_ns, self.seq))
         self.seq += 1
         step = AssemblyStep(frame.stamp_ns, self.seq, est.gesture, est.step_index,
-                            float(min(max(est.confidence, 0.0), 1.0)), float(est.progress))
+                            float(min(max(est.confidence, 0.0), 1.0)), float(est.progress),
+                            est.event)
         return AssemblyOutput(hands, step, est, res)

@@ -5,24 +5,29 @@ fetch path, IK + Ruckig, PyBullet). Per camera frame (15 Hz): the synthetic
 operator's next pose (waiting for parts it needs), the top-view depth image
 with the robot arm in it, the tracker and recogniser (`AssemblyPerception`),
 and their HandStates and AssemblyStep, encoded and decoded by the bridge
-codec as they would cross Zenoh, fed to the state machine (`AssemblyCell`),
-which decides which fetch starts when. Both policies see the same operators.
+codec as they would cross Zenoh (or, `transport="zenoh"`, published on a
+Zenoh session and received by the cell's own through `robot.cell_link`), fed
+to the state machine (`AssemblyCell`), which decides which fetch starts
+when. Both policies see the same operators.
 """
 
 from __future__ import annotations
 
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from bridge.geometry import polyline_distance
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState, decode, encode
+from bridge.transport import Node, TransportConfig, TransportError, free_tcp_port
 from perception.assembly_depth import HEADING, TopView
 from perception.assembly_node import AssemblyPerception
 from perception.assembly_online import score_steps
 from perception.raycast import Capsule
 from robot.assembly import TAKES, AssemblyCell, CellConfig, Job
+from robot.cell_link import CellLink
 from robot.cell_robot import CellRobot
 from robot.sim import SimConfig, SimWorld
 from scenarios.assembly_operator import DEVIATIONS, AssemblyOperator
@@ -52,12 +57,19 @@ class AssemblyConfig:
     # time line as AssemblyStep and its true hands as HandStates (the robot side alone)
     perception: str = "depth"
     view: TopView = field(default_factory=TopView)
+    # how the cell gets the frame's HandStates and AssemblyStep: "direct" (through the bridge
+    # codec) or "zenoh" (published on a Zenoh session on loopback, received by the cell's
+    # own session through `robot.cell_link`; still lockstep: each frame's messages are
+    # waited for, so both give the same run)
+    transport: str = "direct"
 
     def __post_init__(self) -> None:
         if self.cycles < 1:
             raise ValueError(f"cycles must be at least 1, got {self.cycles}")
         if self.policy not in ("anticipative", "reactive"):
             raise ValueError(f"policy must be 'anticipative' or 'reactive', got {self.policy!r}")
+        if self.transport not in ("direct", "zenoh"):
+            raise ValueError(f"transport must be 'direct' or 'zenoh', got {self.transport!r}")
 
 
 def deviation_plan(cycles: int) -> dict[int, list[str]]:
@@ -123,11 +135,49 @@ def _truth_step(operator: AssemblyOperator, now_ns: int, seq: int, last: tuple[i
             k = (kd + 1) % n
     event = "step_done" if (k != last[0] and last[1] != "none") else ""
     progress = operator.progress if gesture != "none" else 0.0
-    return AssemblyStep(now_ns, seq, gesture, k, 1.0, progress), event
+    return AssemblyStep(now_ns, seq, gesture, k, 1.0, progress, event), event
 
 
 def _arm_capsules(points: np.ndarray) -> list[Capsule]:
     return [Capsule(points[i], points[i + 1], ARM_RADIUS_M, 0.5) for i in range(len(points) - 1)]
+
+
+class _Direct:
+    """The cell's inputs handed over in-process, through the bridge codec."""
+
+    def __init__(self, cell: AssemblyCell, robot: CellRobot):
+        self.cell, self.robot, self.sent = cell, robot, 0
+
+    def send(self, hands: list[HandState], step: AssemblyStep, t: float) -> None:
+        for sent in hands:
+            msg = decode(encode(sent))
+            self.cell.on_hand(msg, t)
+            self.robot.on_hand(msg, msg.stamp_ns)
+        self.cell.on_step(decode(encode(step)), t)
+        self.sent += len(hands) + 1
+
+
+class _OverZenoh(_Direct):
+    """The cell's inputs over two Zenoh sessions on loopback (perception's and the cell's)."""
+
+    def __init__(self, cell: AssemblyCell, robot: CellRobot, stack: ExitStack):
+        super().__init__(cell, robot)
+        port = free_tcp_port()
+        self.node = stack.enter_context(
+            Node("assembly-perception", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"])))
+        sub = stack.enter_context(
+            Node("assembly-cell", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"])))
+        self.link = CellLink(sub, cell, on_hand=lambda m: robot.on_hand(m, m.stamp_ns))
+        for key in self.link.keys:
+            if not self.node.wait_for_subscriber(key, 10.0):
+                raise TransportError(f"the cell's subscriber on {key} did not appear in 10 s")
+
+    def send(self, hands: list[HandState], step: AssemblyStep, t: float) -> None:
+        for h in hands:
+            self.node.publish(self.node.keys.hand(h.side), h)
+        self.node.publish(self.node.keys.assembly, step)
+        self.sent += len(hands) + 1
+        self.link.pump(expect=self.sent)
 
 
 def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
@@ -158,8 +208,11 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
             publish(msg)
 
     cell.publish = _publish_cell
-    with SimWorld(SimConfig(parts=())) as world:
+    with ExitStack() as stack:
+        world = stack.enter_context(SimWorld(SimConfig(parts=())))
         robot = CellRobot(world)
+        inputs = _OverZenoh(cell, robot, stack) if config.transport == "zenoh" else \
+            _Direct(cell, robot)
         # a tray the cell keeps closed counts as busy: the part waits above its feeder. (Waiting
         # just short of the tray, tried in 4c69990, put the arm over the table in the top
         # camera's view; on 8 cycles the recogniser then lost its place for a cycle: 53 of 63
@@ -213,12 +266,7 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
                     out = percep.process(rf.frame)
                     hands, step, event, truth = out.hands, out.step, out.estimate.event, rf.hands
                 frame_ms.append((time.perf_counter() - f0) * 1e3)
-                for sent in hands:  # across the bridge codec, as over Zenoh
-                    msg = decode(encode(sent))
-                    cell.on_hand(msg, t)
-                    robot.on_hand(msg, now_ns)
-                step = decode(encode(step))
-                cell.on_step(step, t, event)
+                inputs.send(hands, step, t)
                 if event:
                     step_log.append((t, step.step_index, step.gesture, event, step.confidence))
                 # contact check on the true hands (not the perceived ones)

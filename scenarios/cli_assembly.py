@@ -29,7 +29,9 @@ def _assembly(args: argparse.Namespace) -> int:
         node = Node("assembly", transport_from_args(args))
     policies = ["anticipative", "reactive"] if args.policy == "both" else [args.policy]
     cfgs = {pol: AssemblyConfig(cycles=args.cycles, policy=pol, deviations=not args.no_deviations,
-                                seed=args.seed, staged=not args.empty_start) for pol in policies}
+                                seed=args.seed, staged=not args.empty_start,
+                                transport="zenoh" if args.zenoh else "direct")
+            for pol in policies}
     jobs = max(1, min(args.jobs, len(policies))) if node is None else 1
     results, metrics = {}, {}
     if jobs > 1:
@@ -63,7 +65,8 @@ def _assembly(args: argparse.Namespace) -> int:
     gantt(out / "gantt.png", results)
     command = " ".join(["gesturearm assembly", f"--cycles {args.cycles}", f"--policy {args.policy}"]
                        + (["--no-deviations"] if args.no_deviations else [])
-                       + (["--empty-start"] if args.empty_start else []))
+                       + (["--empty-start"] if args.empty_start else [])
+                       + (["--zenoh"] if args.zenoh else []))
     write_report(out, metrics, cmp, command)
     print((out / "report.md").read_text())
     print(f"wrote {out}/metrics.json, report.md, gantt.png, cell_states_*.jsonl")
@@ -108,6 +111,10 @@ def add_assembly_command(sub) -> None:
     p.add_argument("--jobs", type=int, default=1,
                    help="run the two policies in this many processes at once (default: 1; "
                         "2 halves the wall time on 2 cores; not with --publish)")
+    p.add_argument("--zenoh", action="store_true",
+                   help="the cell gets the top view's HandStates and AssemblyStep over Zenoh (a "
+                        "session per side on loopback, 127.0.0.1; lockstep: each frame's "
+                        "messages are waited for); default: handed over through the codec")
     p.add_argument("--publish", action="store_true",
                    help="also publish every CellState over Zenoh (transport flags below)")
     add_transport_args(p)

@@ -7,6 +7,8 @@ which part) and the timing rules in robot/assembly.py, not from recorded runs.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -368,3 +370,81 @@ def test_a_take_closes_its_tray_while_the_hand_draws_back():
     assert not cell2.slot_open("right")
     _step(cell2, 2.1, 0, "G1", progress=0.9)
     assert cell2.slot_open("right")
+
+
+def test_the_cell_consumes_steps_and_hands_from_zenoh_as_it_would_directly():
+    """A perception session publishes a task's HandStates and AssemblySteps (with the
+    recogniser's event tags) and a few bad samples; the cell on another session, through
+    CellLink, logs the same transitions and events and decides the same fetches as a cell
+    fed the same messages directly; the bad samples are dropped and counted."""
+    from bridge.messages import encode
+    from bridge.transport import Node, TransportConfig, TransportError, free_tcp_port
+    from robot.cell_link import CellLink
+
+    frames = []  # (hands, step) per 15 Hz frame: the operator works through one cycle
+    for i in range(200):
+        t_ns = int(i / 15 * 1e9)
+        k = min(i // 25, len(ASSEMBLY_TASK) - 1)
+        ev = "step_done" if i % 25 == 0 and i > 0 else ""
+        if i == 110:
+            ev = "out_of_order"
+        seen = i < 150 or i > 180  # the operator away for 2 s
+        hands = [HandState(t_ns, i, s, seen, (0.9, 0.3 if s == "right" else -0.3, 0.35))
+                 for s in ("left", "right")]
+        frames.append((hands, AssemblyStep(t_ns, i, ASSEMBLY_TASK[k], k, 0.9,
+                                           (i % 25) / 25, ev)))
+
+    def decisions(cell, feed):
+        out = []
+        busy_until = -1.0
+        for hands, step in frames:
+            feed(hands, step)
+            t = step.stamp_ns * 1e-9
+            job = cell.decide(t, robot_busy=t < busy_until)
+            if job is not None:
+                out.append((round(t, 3), job))
+                busy_until = t + 3.0
+            if busy_until <= t and cell.job is not None:
+                cell.job_done(cell.job, t, 3.0)
+        return out
+
+    direct = AssemblyCell(CellConfig(policy="anticipative"))
+
+    def feed_direct(hands, step):
+        for h in hands:
+            direct.on_hand(h, h.stamp_ns * 1e-9)
+        direct.on_step(step, step.stamp_ns * 1e-9)
+
+    want = decisions(direct, feed_direct)
+    port = free_tcp_port()
+    with Node("perception", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"], cell="z")) as pub, \
+            Node("cell", TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="z")) as sub:
+        cell = AssemblyCell(CellConfig(policy="anticipative"))
+        link = CellLink(sub, cell)
+        for key in link.keys:
+            assert pub.wait_for_subscriber(key, 10.0)
+        sent = [0]
+
+        def feed_zenoh(hands, step):
+            for h in hands:
+                pub.publish(pub.keys.hand(h.side), h)
+            pub.publish(pub.keys.assembly, step)
+            sent[0] += 3
+            if step.seq == 60:  # garbage, a wrong type and a stale repeat: dropped, counted
+                pub.put_raw(pub.keys.assembly, b"{not json")
+                pub.put_raw(pub.keys.assembly, encode(hands[0]))
+                pub.publish(pub.keys.assembly, step)
+            link.pump(expect=sent[0])
+
+        got = decisions(cell, feed_zenoh)
+        for _ in range(200):  # bounded: the three bad samples are counted within 2 s
+            if sum(link.dropped.values()) >= 3:
+                break
+            time.sleep(0.01)
+        with pytest.raises(TransportError, match="messages arrived"):
+            link.pump(expect=sent[0] + 1, timeout_s=0.2)
+    assert got == want and len(want) >= 3
+    assert [e[1:] for e in cell.log.events] == [e[1:] for e in direct.log.events]
+    assert {"out_of_order", "operator_away"} <= {e[1] for e in cell.log.events}
+    assert [tr[1:] for tr in cell.log.transitions] == [tr[1:] for tr in direct.log.transitions]
+    assert link.dropped == {"not_json": 1, "unexpected_type": 1, "stale_seq": 1}

@@ -17,11 +17,12 @@ from scenarios.assembly import AssemblyConfig, run
 def clean_runs():
     """Clean cycles of the same operators: two anticipative (the second cycle's part comes
     while the first cycle's hose goes into the box), one reactive (compared on the first
-    cycle, the one both runs have: ~50 s a cycle on this machine)."""
+    cycle, the one both runs have: ~50 s a cycle on this machine), whose cell gets its
+    HandStates and AssemblySteps over Zenoh on loopback (`transport="zenoh"`)."""
     return {"anticipative": run(AssemblyConfig(cycles=2, policy="anticipative",
                                                deviations=False, perception="truth"), None),
             "reactive": run(AssemblyConfig(cycles=1, policy="reactive", deviations=False,
-                                           perception="truth"), None)}
+                                           perception="truth", transport="zenoh"), None)}
 
 
 def test_anticipation_shortens_the_cycle_on_the_same_operator(clean_runs):
