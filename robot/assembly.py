@@ -356,11 +356,12 @@ class AssemblyCell:
     def _first_fetch(self, takes: list, free: list, upcoming: list,
                      steps: list) -> tuple[int, int, float]:
         """Which part to fetch first: the next take's, or the first later one for the other
-        slot? Whichever order leaves the parts less late, on the predicted step times (ties:
-        the next take's when its slot is free, else the other one).
+        slot? Whichever order leaves the parts less late, on the predicted step times; ties
+        ("asap"): the order that has both in place sooner; then the part whose slot is free,
+        then the next take's.
 
-        The next take's slot may still hold the part of the take before: its part is then
-        picked ahead (the robot holds it above the feeder until the slot is free), and an arm
+        Either slot may still hold the part of the take before: the part is then picked
+        ahead (the robot holds it above the feeder until the slot is free), and an arm
         holding a part is an arm that cannot fetch another. A slot a gesture will sweep past
         (`sweeps`) takes a part only before or after that gesture. `steps`: upcoming_steps().
         """
