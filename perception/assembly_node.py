@@ -20,6 +20,9 @@ from perception.top_tracker import TopViewTracker, assembly_feature
 from perception.tracker import TrackResult
 
 SIDES = ("left", "right")
+# [ns] tray sensors older than this (no RobotState since) are not known any more: a robot
+# that went silent must not make every take read as empty-handed
+TRAYS_STALE_NS = 1_000_000_000
 
 
 @dataclass
@@ -43,6 +46,7 @@ class AssemblyPerception:
         self.heading = heading  # the operator's facing about world z [rad]
         self._feature = None
         self.seq = 0
+        self._trays_ns: int | None = None  # stamp of the RobotState the trays came with
 
     def on_robot(self, msg: RobotState) -> None:
         """The newest RobotState: its arm is left out of the operator's body, its trays'
@@ -51,9 +55,13 @@ class AssemblyPerception:
         self.tracker.set_robot(np.reshape(msg.arm_points, (-1, 3)) if msg.arm_points else None)
         self.recognizer.set_trays({t: bool(v) for t, v in zip(TRAY_SLOTS, msg.tray_parts)}
                                   if msg.tray_parts else None)
+        self._trays_ns = msg.stamp_ns if msg.tray_parts else None
 
     def process(self, frame: DepthFrame) -> AssemblyOutput:
         """Track, recognise, and build the messages of one frame."""
+        if self._trays_ns is not None and frame.stamp_ns - self._trays_ns > TRAYS_STALE_NS:
+            self.recognizer.set_trays(None)  # the robot went silent: takes are not checked
+            self._trays_ns = None
         res = self.tracker.update(frame)
         self._feature = assembly_feature(res, self.heading, self._feature)
         est = self.recognizer.update(self._feature)

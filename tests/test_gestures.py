@@ -294,3 +294,25 @@ def test_a_take_gesture_that_takes_no_part_is_no_take():
     from perception.assembly_online import AssemblyRecognizer
     with pytest.raises(ValueError, match="trays"):
         AssemblyRecognizer(_ScriptedScorer([])).set_trays({"middle": True})
+
+
+def test_the_top_view_node_forgets_the_trays_of_a_robot_gone_silent():
+    """RobotState.tray_parts reach the recogniser; when no RobotState has come for over a
+    second of frames, the trays are unknown again (takes are then not checked), so a robot
+    that stopped publishing cannot make every take read as empty-handed."""
+    from bridge.messages import RobotState
+    from perception.assembly_node import AssemblyPerception
+    from perception.frame import DepthFrame, Intrinsics
+
+    node = AssemblyPerception(_ScriptedScorer([]), heading=0.0)
+    k = Intrinsics.from_fov(64, 48, 60.0, 45.0)
+
+    def frame(t_s):
+        return DepthFrame(np.zeros((48, 64), np.float32), k, stamp_ns=int(t_s * 1e9))
+
+    node.on_robot(RobotState(0, 1, (0.0,) * 7, (0.0,) * 7, (0.6, 0.0, 0.3), (0, 0, 0, 1.0),
+                             0.03, "servo", "idle", tray_parts=(1, 0)))
+    node.process(frame(0.5))
+    assert node.recognizer._trays == {"right": True, "left": False}
+    out = node.process(frame(1.5))  # 1.5 s after the last RobotState
+    assert node.recognizer._trays is None and out.step.event == ""
