@@ -139,13 +139,11 @@ class AssemblyCell:
         self._sweep_since: dict[str, tuple[float, str]] = {}  # slot -> (since, phase) closed
 
     # -- inputs ----------------------------------------------------------------------------
-    def on_step(self, msg: AssemblyStep, now_s: float, event: str | None = None) -> None:
-        """A recognised AssemblyStep; `event`: the recogniser's event tag, if not the
-        message's own (`msg.event`).
-        """
+    def on_step(self, msg: AssemblyStep, now_s: float) -> None:
+        """A recognised AssemblyStep (`msg.event`: the recogniser's verdict, if any)."""
         cfg = self.config
         self._now = now_s
-        event = msg.event if event is None else event
+        event = msg.event
         if (msg.confidence < cfg.min_confidence and msg.gesture != "none") or event == "uncertain":
             self._event("low_confidence", f"{msg.gesture} at {msg.confidence:.2f}: not acted on")
             return

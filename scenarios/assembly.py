@@ -135,7 +135,7 @@ def _truth_step(operator: AssemblyOperator, now_ns: int, seq: int, last: tuple[i
             k = (kd + 1) % n
     event = "step_done" if (k != last[0] and last[1] != "none") else ""
     progress = operator.progress if gesture != "none" else 0.0
-    return AssemblyStep(now_ns, seq, gesture, k, 1.0, progress, event), event
+    return AssemblyStep(now_ns, seq, gesture, k, 1.0, progress, event)
 
 
 def _arm_capsules(points: np.ndarray) -> list[Capsule]:
@@ -146,7 +146,7 @@ class _Direct:
     """The cell's inputs handed over in-process, through the bridge codec."""
 
     def __init__(self, cell: AssemblyCell, robot: CellRobot):
-        self.cell, self.robot, self.sent = cell, robot, 0
+        self.cell, self.robot = cell, robot
 
     def send(self, hands: list[HandState], step: AssemblyStep, t: float) -> None:
         for sent in hands:
@@ -154,14 +154,13 @@ class _Direct:
             self.cell.on_hand(msg, t)
             self.robot.on_hand(msg, msg.stamp_ns)
         self.cell.on_step(decode(encode(step)), t)
-        self.sent += len(hands) + 1
 
 
-class _OverZenoh(_Direct):
+class _OverZenoh:
     """The cell's inputs over two Zenoh sessions on loopback (perception's and the cell's)."""
 
     def __init__(self, cell: AssemblyCell, robot: CellRobot, stack: ExitStack):
-        super().__init__(cell, robot)
+        self.sent = 0  # messages published, so each frame's can be waited for
         port = free_tcp_port()
         self.node = stack.enter_context(
             Node("assembly-perception", TransportConfig(listen=[f"tcp/127.0.0.1:{port}"])))
@@ -257,18 +256,18 @@ def run(config: AssemblyConfig, clf, progress=None, publish=None) -> RunResult:
                 arm_pts = robot.arm_points()
                 if config.perception == "truth":
                     hands, truth = _truth_messages(operator, pose, now_ns, k)
-                    step, event = _truth_step(operator, now_ns, k, last_truth)
+                    step = _truth_step(operator, now_ns, k, last_truth)
                     last_truth = (step.step_index, step.gesture)
                 else:
                     percep.on_robot(decode(encode(robot.state_message(now_ns, k, arm_pts))))
                     rf = renderer.render(operator.operator, pose, now_ns, rng,
                                          moving=_arm_capsules(arm_pts))
                     out = percep.process(rf.frame)
-                    hands, step, event, truth = out.hands, out.step, out.estimate.event, rf.hands
+                    hands, step, truth = out.hands, out.step, rf.hands
                 frame_ms.append((time.perf_counter() - f0) * 1e3)
                 inputs.send(hands, step, t)
-                if event:
-                    step_log.append((t, step.step_index, step.gesture, event, step.confidence))
+                if step.event:
+                    step_log.append((t, step.step_index, step.gesture, step.event, step.confidence))
                 # contact check on the true hands (not the perceived ones)
                 for side in ("left", "right"):
                     c = truth[side].centre

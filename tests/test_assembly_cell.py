@@ -22,7 +22,7 @@ def _hand(t):
 
 def _step(cell, t, k, gesture="none", conf=1.0, progress=0.0, event=""):
     cell.on_hand(_hand(t), t)
-    cell.on_step(AssemblyStep(int(t * 1e9), 1, gesture, k, conf, progress), t, event)
+    cell.on_step(AssemblyStep(int(t * 1e9), 1, gesture, k, conf, progress, event), t)
 
 
 def _deliver(cell, job, t, fetch_s=7.0):
