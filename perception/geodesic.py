@@ -3,48 +3,83 @@
 Nodes are foreground pixels on a grid of `stride` pixels; edges join
 8-neighbours with their 3D distance as weight, and edges longer than `cut_m`
 (a depth jump: the arm in front of the torso, the body against the wall) are
-left out. Distances come from scipy.sparse.csgraph.dijkstra (undirected).
+left out. The searches (Dijkstra, components, extremities) are the compiled
+kernels of `perception.graph_kernels`; `BodyGraph.matrix` gives the same graph
+to scipy where a step wants it (joining parts across gaps).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
 
-# the 8 neighbours in row-major order: a node's neighbours then have increasing node
-# indices, so the CSR rows come out sorted (scipy's canonical form) without a sort
-_OFFSETS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+from perception import graph_kernels as gk
 
 
 @dataclass
 class BodyGraph:
-    """The graph of one frame's foreground."""
+    """The graph of one frame's foreground (CSR, both directions of every edge stored)."""
 
     rows: np.ndarray  # grid row of each node [px, full resolution]
     cols: np.ndarray  # grid column of each node
     points: np.ndarray  # (n, 3) camera-frame position of each node [m]
-    matrix: csr_matrix  # (n, n) symmetric edge weights [m]
+    indptr: np.ndarray  # (n + 1,) int32 CSR row starts
+    indices: np.ndarray  # int32 neighbour of each edge
+    data: np.ndarray  # float64 length of each edge [m]
     node_of: np.ndarray  # (h_grid, w_grid) node index per grid cell (-1: none)
     stride: int
+    _matrix: csr_matrix | None = field(default=None, repr=False)
 
     @property
     def n(self) -> int:
         """Number of nodes."""
         return len(self.rows)
 
+    @property
+    def matrix(self) -> csr_matrix:
+        """The edge weights as a scipy matrix (shares the arrays; made on first use)."""
+        if self._matrix is None:
+            m = csr_matrix((self.data, self.indices, self.indptr), shape=(self.n, self.n))
+            m.has_sorted_indices = True
+            self._matrix = m
+        return self._matrix
+
+    def with_matrix(self, m: csr_matrix) -> BodyGraph:
+        """The same nodes with the edges of `m` (symmetric, as built here)."""
+        m = m.tocsr()
+        m.sort_indices()
+        return BodyGraph(self.rows, self.cols, self.points, m.indptr.astype(np.int32),
+                         m.indices.astype(np.int32), m.data.astype(np.float64),
+                         self.node_of, self.stride)
+
     def distances(self, sources, return_predecessors: bool = False, limit: float = np.inf):
         """Geodesic distances [m] from one or several source nodes (min over them);
-        nodes beyond `limit` are left at inf (much faster for a local search).
+        nodes beyond `limit` are left at inf (much faster for a local search). With
+        `return_predecessors`: (distances, predecessors, sources) as scipy's dijkstra
+        with min_only gives them.
         """
-        return dijkstra(self.matrix, directed=True, indices=sources, min_only=True,
-                        return_predecessors=return_predecessors, limit=limit)
+        src = np.atleast_1d(np.asarray(sources, dtype=np.int64))
+        dist = np.full(self.n, np.inf)
+        pred = np.full(self.n, gk.NO_PRED, dtype=np.int64)
+        gk.dijkstra_into(self.indptr, self.indices, self.data, src, float(limit), dist, pred)
+        if return_predecessors:
+            return dist, pred, src
+        return dist
 
-    def components(self) -> tuple[int, np.ndarray]:
-        """Connected components: count and label per node."""
-        return connected_components(self.matrix, directed=True, connection="weak")
+    def distance_rows(self, sources, limit: float = np.inf) -> np.ndarray:
+        """(len(sources), n): one bounded search per source."""
+        src = np.asarray(sources, dtype=np.int64).reshape(-1)
+        return gk.dijkstra_rows(self.indptr, self.indices, self.data, src, float(limit))
+
+    def components(self, mask: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+        """Connected components (of the nodes in `mask` only, when given): count and a
+        label per node (-1: off the mask).
+        """
+        if mask is None:
+            mask = np.ones(self.n, bool)
+        return gk.components(self.indptr, self.indices, mask)
 
 
 def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
@@ -57,82 +92,32 @@ def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
         stride: pixels between grid cells (the rows and columns kept are full-resolution).
         cut_m: edges longer than this [m] are left out (depth jumps).
     """
-    hg, wg = mask_grid.shape
-    wp = wg + 2  # the grids below are padded by one cell, so every neighbour exists
-    node_pad = np.full((hg + 2) * wp, -1, dtype=np.int32)
-    r, c = np.nonzero(mask_grid)
-    n = len(r)
-    flat = (r + 1) * wp + (c + 1)
-    node_pad[flat] = np.arange(n, dtype=np.int32)
-    pts = points_grid[r, c]
-    coords = np.zeros((3, (hg + 2) * wp))
-    coords.reshape(3, hg + 2, wp)[:, 1:-1, 1:-1] = np.moveaxis(points_grid, 2, 0)
-    # per node and direction: the neighbour and the 3-D edge length (absent or cut: dropped)
-    nb_flat = flat[:, None] + np.array([dr * wp + dc for dr, dc in _OFFSETS])[None, :]
-    nbr = node_pad[nb_flat]
-    dx, dy, dz = (xk[nb_flat] - xk[flat][:, None] for xk in coords)
-    dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-    edge = (nbr >= 0) & (dist < cut_m)
-    indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(np.count_nonzero(edge, axis=1), out=indptr[1:])
-    # both directions of every edge are stored, so each Dijkstra runs directed (scipy would
-    # otherwise symmetrise the matrix on every call: most of a local search's cost)
-    m = csr_matrix((np.maximum(dist[edge], 1e-6), nbr[edge], indptr), shape=(n, n))  # 0: no edge
-    m.has_sorted_indices = True
-    node_of = node_pad.reshape(hg + 2, wp)[1:-1, 1:-1].astype(np.int64)
-    return BodyGraph(r * stride, c * stride, pts, m, node_of, stride)
+    pts = np.ascontiguousarray(points_grid, dtype=np.float64)
+    node_of, r, c, indptr, indices, data = gk.build_grid_graph(
+        pts, np.ascontiguousarray(mask_grid, dtype=np.bool_), float(cut_m), gk._DR, gk._DC)
+    return BodyGraph(r * stride, c * stride, pts[r, c], indptr, indices, data, node_of, stride)
 
 
 def path_to(predecessors: np.ndarray, node: int, limit: int = 100000) -> np.ndarray:
     """Nodes from `node` back to its source along a Dijkstra predecessor array."""
-    out = [node]
-    while predecessors[out[-1]] >= 0 and len(out) < limit:
-        out.append(int(predecessors[out[-1]]))
-    return np.array(out)
+    return gk.path_to(np.asarray(predecessors, dtype=np.int64), int(node), int(limit))
 
 
 def sample_route(points: np.ndarray, path: np.ndarray, n: int = 6) -> np.ndarray:
     """`n` points evenly spaced by arc length along a path (source at 0, end at n), (n, 3)."""
-    p = points[path[::-1]]  # source first
-    if len(p) == 1:
-        return np.repeat(p, n, axis=0)
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    targets = s[-1] * np.arange(1, n + 1) / n
-    return np.stack([np.interp(targets, s, p[:, k]) for k in range(3)], axis=1)
+    return gk.sample_polyline(np.ascontiguousarray(points, dtype=np.float64),
+                              np.asarray(path, dtype=np.int64), int(n))
 
 
 def local_maxima(graph: BodyGraph, d: np.ndarray, min_dist_m: float, nms_m: float = 0.2,
                  max_n: int = 7, max_candidates: int = 40) -> list[int]:
     """Extremities: nodes no neighbour of which is farther (by `d`), at least `min_dist_m`
     out, thinned so that none lies within `nms_m` (geodesic) of a farther one; farthest first.
-    Two Dijkstra-free passes plus one multi-source call, whatever the number of branches.
     """
-    m = graph.matrix
-    finite = np.isfinite(d)
-    dv = np.where(finite, d, -1.0)
-    counts = np.diff(m.indptr)
-    nbr = dv[m.indices]
-    starts = m.indptr[:-1]
-    nbr_max = np.full(graph.n, -1.0)
-    has = counts > 0
-    if np.any(has):
-        nbr_max[has] = np.maximum.reduceat(nbr, starts[has])
-    cand = np.nonzero(finite & (dv >= nbr_max) & (dv >= min_dist_m))[0]
-    if len(cand) == 0:
-        return []
-    cand = cand[np.argsort(-dv[cand])][:max_candidates]
-    near = np.atleast_2d(dijkstra(m, directed=True, indices=cand, limit=nms_m))
-    taken: list[int] = []
-    suppressed = np.zeros(graph.n, bool)
-    for row, c in enumerate(cand):
-        if suppressed[c]:
-            continue
-        taken.append(int(c))
-        suppressed |= np.isfinite(near[row])
-        if len(taken) >= max_n:
-            break
-    return taken
+    taken = gk.local_maxima(graph.indptr, graph.indices, graph.data,
+                            np.asarray(d, dtype=np.float64), float(min_dist_m), float(nms_m),
+                            int(max_n), int(max_candidates))
+    return [int(v) for v in taken]
 
 
 def bridge_components(graph: BodyGraph, root: int, max_gap_m: float = 0.25,
@@ -198,6 +183,4 @@ def bridge_components(graph: BodyGraph, root: int, max_gap_m: float = 0.25,
     rows = np.concatenate([m.row, src, dst])
     cols = np.concatenate([m.col, dst, src])
     vals = np.concatenate([m.data, w, w])
-    mat = csr_matrix((vals, (rows, cols)), shape=m.shape)
-    mat.sort_indices()
-    return BodyGraph(graph.rows, graph.cols, graph.points, mat, graph.node_of, graph.stride)
+    return graph.with_matrix(csr_matrix((vals, (rows, cols)), shape=m.shape))

@@ -25,7 +25,6 @@ from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
 from perception.frame import DepthFrame
 from perception.geodesic import bridge_components, build_graph, local_maxima, path_to, sample_route
@@ -89,9 +88,7 @@ class TopViewTracker(HandTracker):
         t0 = time.perf_counter()
         ms: dict[str, float] = {}
         raw = np.nan_to_num(frame.depth, nan=0.0).astype(np.float32)
-        depth_s = cv2.medianBlur(raw, 5)
-        depth_s = np.where(depth_s > 0, depth_s, raw)
-        fg = self._foreground(frame, depth_s)
+        depth_s, fg = self._foreground(frame, cv2.medianBlur(raw, 5), raw)
         # flying pixels: between a near and a far neighbour, on no surface (they would join
         # a hand to the table below it)
         k3 = np.ones((3, 3), np.uint8)
@@ -99,7 +96,7 @@ class TopViewTracker(HandTracker):
         hi = cv2.dilate(depth_s, k3)
         fg &= ~((depth_s - lo > top_cfg.flying_m) & (hi - depth_s > top_cfg.flying_m))
         if top_cfg.work_z_m is not None:
-            fg &= depth_s * self._ray_up + frame.T_world_camera[2, 3] > top_cfg.work_z_m
+            fg &= depth_s * self._ray_up_for(frame) + frame.T_world_camera[2, 3] > top_cfg.work_z_m
         ms["foreground"] = (time.perf_counter() - t0) * 1e3
         empty = TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
         n_fg = int(np.count_nonzero(fg))
@@ -153,8 +150,7 @@ class TopViewTracker(HandTracker):
         hand_len = 0.108 * (top - cfg.floor_z_m + 0.03)
         candidates: list[Hand] = []
         if ext:
-            d_tips = np.atleast_2d(dijkstra(graph.matrix, directed=True, indices=ext,
-                                            limit=HAND_REACH_M + 0.01))
+            d_tips = graph.distance_rows(ext, limit=HAND_REACH_M + 0.01)
             allowed = np.ones(graph.n, bool)
             limbs: list[np.ndarray] = []  # the routes of the hands taken
             for row, e in enumerate(ext):  # farthest first

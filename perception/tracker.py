@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
+from perception import hand_kernels as hk
+from perception import image_kernels as ik
 from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
 
@@ -110,6 +111,7 @@ class HandTracker:
         self._rays = None
         self._up_key = None
         self._ray_up = None
+        self._no_image_f32 = np.zeros((1, 1), np.float32)  # the kernel's unused background
 
     def set_background(self, frames: list[np.ndarray]) -> None:
         """Learn the static scene from depth images without the operator: the per-pixel
@@ -138,19 +140,29 @@ class HandTracker:
             self._rays, self._rays_key = k.rays(), key
             self._up_key = None
 
-    def _foreground(self, frame: DepthFrame, d: np.ndarray) -> np.ndarray:
+    def _ray_up_for(self, frame: DepthFrame) -> np.ndarray:
+        """World z per unit depth along each pixel's ray (cached while the pose holds)."""
+        self._ensure_rays(frame)
+        T = frame.T_world_camera
+        key = tuple(np.round(T[2, :], 9))
+        if key != self._up_key:
+            self._ray_up, self._up_key = self._rays @ T[2, :3], key
+        return self._ray_up
+
+    def _foreground(self, frame: DepthFrame, median: np.ndarray, raw: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """The filtered depth (median, raw where the median has no reading) and the
+        foreground: inside the depth band, above the floor (frames with a world pose),
+        nearer than the background model where one is set.
+        """
         cfg = self.config
         self._ensure_rays(frame)
-        fg = (d > cfg.near_m) & (d < cfg.far_m)
-        if frame.frame_id != "camera":
-            T = frame.T_world_camera
-            key = tuple(np.round(T[2, :], 9))
-            if key != self._up_key:  # world z per unit depth along each pixel's ray
-                self._ray_up, self._up_key = self._rays @ T[2, :3], key
-            fg &= d * self._ray_up + T[2, 3] > cfg.floor_z_m + cfg.floor_margin_m
-        if self.background is not None and self.background.shape == d.shape:
-            fg &= (self.background <= 0) | (d < self._bg_limit)
-        return fg
+        use_floor = frame.frame_id != "camera"
+        up_row = np.ascontiguousarray(frame.T_world_camera[2], dtype=np.float64)
+        use_bg = self.background is not None and self.background.shape == raw.shape
+        bg, lim = (self.background, self._bg_limit) if use_bg else (self._no_image_f32,) * 2
+        return ik.foreground(median, raw, cfg.near_m, cfg.far_m, self._rays, up_row,
+                             cfg.floor_z_m + cfg.floor_margin_m, use_floor, bg, lim, use_bg)
 
     def update(self, frame: DepthFrame) -> TrackResult:
         """Track the hands in one frame."""
@@ -160,9 +172,7 @@ class HandTracker:
         # a 5x5 median against range noise and flying pixels: noisy depth makes geodesic
         # paths zigzag (3x too long at 2.5 m with ToF noise)
         raw = np.nan_to_num(frame.depth, nan=0.0).astype(np.float32)
-        depth_s = cv2.medianBlur(raw, 5)
-        depth_s = np.where(depth_s > 0, depth_s, raw)  # thin parts (fingers) keep their depth
-        fg = self._foreground(frame, depth_s)
+        depth_s, fg = self._foreground(frame, cv2.medianBlur(raw, 5), raw)
         t1 = time.perf_counter()
         ms["foreground"] = (t1 - t0) * 1e3
         n_fg = int(np.count_nonzero(fg))
@@ -170,14 +180,14 @@ class HandTracker:
         if n_fg < 50:
             return empty
         stride = max(1, int(np.sqrt(n_fg / cfg.target_nodes) + 0.5))
-        grid_fg = fg[::stride, ::stride]
-        grid_pts = self._rays[::stride, ::stride] * depth_s[::stride, ::stride, None]
         up = frame.up_camera
-        height = grid_pts @ up  # height of each grid cell above the floor, up to the camera's
-        if frame.frame_id != "camera":
-            height = height + frame.T_world_camera[2, 3] - cfg.floor_z_m
         lateral_axis = self._lateral_axis(frame, up)
-        lat_grid = grid_pts @ lateral_axis
+        # per grid cell: its point, its height above the floor (up to the camera's, for a
+        # frame without a world pose) and its coordinate along the operator's right
+        h_off = frame.T_world_camera[2, 3] - cfg.floor_z_m if frame.frame_id != "camera" else 0.0
+        grid_pts, height, lat_grid, grid_fg = ik.grid_geometry(
+            depth_s, fg, self._rays, stride, np.ascontiguousarray(up, dtype=np.float64),
+            float(h_off), lateral_axis)
         # the body: the largest 2-D connected part of the foreground; head: its highest
         # point near its lateral middle
         n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
@@ -254,11 +264,9 @@ class HandTracker:
         limb_points: list[np.ndarray] = []  # surface points along accepted hands' routes
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
         self.debug = []  # why each candidate was kept or not (diagnostics, see `_why`)
-        # distances from every extremity at once (one Dijkstra call: scipy's per-call
-        # overhead is most of a local search's cost)
+        # distances from every extremity, each search bounded to a hand's reach
         if extremities:
-            d_tips = np.atleast_2d(dijkstra(graph.matrix, directed=True, indices=extremities,
-                                            limit=HAND_REACH_M + 0.01))
+            d_tips = graph.distance_rows(extremities, limit=HAND_REACH_M + 0.01)
         ext_row = {e: i for i, e in enumerate(extremities)}
         for e in sorted(extremities, key=lambda n: -d_head[n]):
             if cut_h is not None and h_nodes[e] < 0.5 * top and abs(lat[e] - lat_mid) < 0.11 * top:
@@ -267,8 +275,8 @@ class HandTracker:
             if cut_h is not None and h_nodes[e] < cut_h + 0.06:
                 self.debug.append(("leg", e))
                 continue  # a leg stump at the cut
-            if limb_points and min(np.min(np.linalg.norm(lp - graph.points[e], axis=1))
-                                   for lp in limb_points) < 0.07:
+            if limb_points and np.min(np.sum((np.concatenate(limb_points) - graph.points[e]) ** 2,
+                                             axis=1)) < 0.07 ** 2:
                 self.debug.append(("on_limb", e))
                 continue  # on the way to a hand already found (an elbow)
             cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len,
@@ -297,13 +305,9 @@ class HandTracker:
         near_nodes = (graph.points[:, 2] < torso_depth - cfg.near_margin_m) & keep
         near_nodes &= np.linalg.norm(graph.points - head_p, axis=1) < 1.1
         if np.any(near_nodes):
-            sub = graph.matrix[near_nodes][:, near_nodes]
-            from scipy.sparse.csgraph import connected_components as _cc
-
-            n_near, lab_near = _cc(sub, directed=False)
-            idx_near = np.nonzero(near_nodes)[0]
+            n_near, lab_near = graph.components(near_nodes)
             for c in range(n_near):
-                nodes = idx_near[lab_near == c]
+                nodes = np.nonzero(lab_near == c)[0]
                 if len(nodes) < 4:
                     continue
                 near_px = np.zeros(frame.depth.shape, np.uint8)
@@ -373,111 +377,43 @@ class HandTracker:
                        allowed: np.ndarray, connected: bool, hand_len: float = 0.19,
                        need_elongated: bool = True, d_tip: np.ndarray | None = None
                        ) -> Hand | None:
-        """The hand at the end of a branch: pixels from the tip up to the wrist."""
+        """The hand at the end of a branch: pixels from the tip up to the wrist.
+
+        The nodes within `HAND_REACH_M` (geodesic) of the tip and near the branch's line
+        (not torso parts within reach); a hand ends an elongated limb (a torso corner is
+        a flat patch); their full-resolution pixels at their cells' depth; the branch
+        axis (principal direction of hand + forearm, toward the forearm); the wrist where
+        the width profile along the axis stays below 70 % of the widest before (a fist's
+        wrist is ~0.45 hand lengths behind its front, an open hand's one length; none
+        found, edge-on: one hand length); refused when cut by the image border or of no
+        hand's area. Centroid, and axes by PCA with the normal toward the camera. The
+        work is `perception.hand_kernels.hand_from_tip`; `self._why` says why not.
+        """
         cfg = self.config
-        self._why = ""
         reach = HAND_REACH_M
         if d_tip is None:
             d_tip = graph.distances(tip, limit=reach + 0.01)
-        d_tip = np.where(allowed, d_tip, np.inf)
-        near = np.nonzero(d_tip < reach)[0]
-        if len(near) < 3:
-            self._why = "too few nodes"
-            return None
-        # only nodes near the branch's line (not torso parts within reach of the tip)
-        tip_p = graph.points[tip]
-        rel = graph.points[near] - tip_p
-        far_n = d_tip[near] > 0.5 * reach
-        ax0 = rel[far_n].mean(0) if np.count_nonzero(far_n) >= 2 else rel.mean(0)
-        if np.linalg.norm(ax0) > 1e-6:
-            ax0 = ax0 / np.linalg.norm(ax0)
-            radial = np.linalg.norm(rel - np.outer(rel @ ax0, ax0), axis=1)
-            near = near[radial < 0.13]
-        if len(near) < 3:
-            self._why = "too few nodes near the branch line"
-            return None
-        # a hand ends an elongated limb; a corner of the torso is a flat patch
-        q0 = graph.points[near] - graph.points[near].mean(0)
-        ev0 = np.linalg.eigvalsh(q0.T @ q0 / len(near))
-        if need_elongated and ev0[2] < 1.56 * ev0[1]:  # sqrt ratio 1.25; torso corners 1.03-1.3
-            self._why = f"not elongated ({np.sqrt(ev0[2] / max(ev0[1], 1e-12)):.2f})"
-            return None
-        s = graph.stride
-        # full-resolution pixels of these grid cells
-        rr = np.broadcast_to(graph.rows[near][:, None, None] + np.arange(s)[None, :, None],
-                             (len(near), s, s)).ravel()
-        cc = np.broadcast_to(graph.cols[near][:, None, None] + np.arange(s)[None, None, :],
-                             (len(near), s, s)).ravel()
-        dd = np.repeat(d_tip[near], s * s)
-        zref = np.repeat(graph.points[near, 2], s * s)
-        h, w = frame.depth.shape
-        ok = (rr < h) & (cc < w)
-        rr, cc, dd, zref = rr[ok], cc[ok], dd[ok], zref[ok]
-        z = raw[rr, cc]
-        tol = 0.04 + 3.0 * cfg.noise_sigma_1m * zref ** 2
-        ok = np.isfinite(z) & (z > 0) & (np.abs(z - zref) < tol)
-        rr, cc, dd, z = rr[ok], cc[ok], dd[ok], z[ok]
-        if len(z) < 5:
-            self._why = "too few pixels"
-            return None
         k = frame.intrinsics
-        px_area = (z / k.fx) * (z / k.fy)
-        p = self._rays[rr, cc] * z[:, None]
-        # the branch axis: principal direction of hand + forearm, pointing to the forearm
-        w_ = px_area / px_area.sum()
-        mean = w_ @ p
-        q_ = p - mean
-        _, vecs = np.linalg.eigh((q_ * w_[:, None]).T @ q_)
-        axis = vecs[:, 2]
-        far = dd > 0.6 * reach
-        if np.count_nonzero(far) >= 3 and (p[far].mean(0) - tip_p) @ axis < 0:
-            axis = -axis
-        elif np.count_nonzero(far) < 3 and (mean - tip_p) @ axis < 0:
-            axis = -axis
-        along = (p - tip_p) @ axis
-        along -= along.min()  # from the most distal point of the hand, not the geodesic tip
-        # width profile: metric area per cm along the axis; the wrist is where the sections
-        # stay clearly narrower (< 70 %) than the widest before; none (edge-on): one hand length
         nb = int(reach / 0.01)
-        bins = np.clip((along / 0.01).astype(int), 0, nb - 1)
-        prof = np.convolve(np.bincount(bins, weights=px_area, minlength=nb), np.ones(3) / 3, "same")
-        # a fist's wrist is ~0.45 hand lengths behind its front, an open hand's one length
         lo, hi = int(0.3 * hand_len / 0.01), min(int(1.15 * hand_len / 0.01) + 1, nb)
-        run_max = np.maximum.accumulate(prof)
-        drop = np.nonzero(prof[lo:hi] < 0.7 * run_max[lo - 1:hi - 1])[0] if hi > lo else []
-        if len(drop):
-            # the start of the last run of narrow sections: the wrist (the forearm follows;
-            # an earlier short dip is a gap between fingers)
-            breaks = np.nonzero(np.diff(drop) > 1)[0]
-            wrist = lo + int(drop[breaks[-1] + 1] if len(breaks) else drop[0])
-        else:
-            wrist = int(round(hand_len / 0.01))
-        sel = bins <= wrist
-        rr, cc, p, px_area = rr[sel], cc[sel], p[sel], px_area[sel]
-        edge = (rr <= 2) | (cc <= 2) | (rr >= h - 3) | (cc >= w - 3)
-        if np.count_nonzero(edge) > max(2, 0.04 * len(rr)):
-            self._why = "cut by the image border"
+        status, value, centroid, R, axis, area, rr, cc = hk.hand_from_tip(
+            graph.points, graph.rows, graph.cols, graph.stride, np.ascontiguousarray(d_tip),
+            np.ascontiguousarray(allowed, dtype=np.bool_), int(tip),
+            np.ascontiguousarray(raw, dtype=np.float32), self._rays, float(k.fx), float(k.fy),
+            reach, nb, lo, hi, int(round(hand_len / 0.01)), bool(need_elongated),
+            cfg.noise_sigma_1m, cfg.min_hand_px_area_m2, cfg.max_hand_px_area_m2)
+        if status != hk.HAND:
+            self._why = hk.WHY[status]
+            if status == 3:
+                self._why += f" ({value:.2f})"
+            elif status == 6:
+                self._why += f" {value * 1e4:.0f} cm2"
             return None
-        area = float(px_area.sum())
-        if not cfg.min_hand_px_area_m2 <= area <= cfg.max_hand_px_area_m2:
-            self._why = f"area {area * 1e4:.0f} cm2"
-            return None
-        centroid = (p * px_area[:, None]).sum(0) / area
-        q = p - centroid
-        cov = (q * px_area[:, None]).T @ q / area
-        evals, evecs = np.linalg.eigh(cov)
-        normal = evecs[:, 0]
-        if normal @ centroid > 0:  # the visible side faces the camera
-            normal = -normal
-        x = -axis - (-axis @ normal) * normal  # wrist -> fingers, in the hand's plane
-        if np.linalg.norm(x) < 1e-6:
-            x = evecs[:, 2] - (evecs[:, 2] @ normal) * normal
-        x /= np.linalg.norm(x)
-        R = np.column_stack([x, np.cross(normal, x), normal])
+        self._why = ""
         conf = float(np.clip(area / 0.004, 0.2, 1.0))
-        hand = Hand("", True, centroid.copy(), centroid.copy(), R, R, np.zeros((6, 3)), (rr, cc),
-                    area, conf, connected=connected)
-        hand.p_surface, hand.tip, hand.forearm_axis = centroid, tip_p, axis
+        hand = Hand("", True, centroid.copy(), centroid.copy(), R, R.copy(), np.zeros((6, 3)),
+                    (rr, cc), float(area), conf, connected=connected)
+        hand.p_surface, hand.tip, hand.forearm_axis = centroid, graph.points[tip].copy(), axis
         return hand
 
     def _route(self, frame, graph: BodyGraph, pred: np.ndarray, tip: int, head: int) -> np.ndarray:

@@ -59,6 +59,10 @@ def _models(args: argparse.Namespace) -> int:
     done = warm(names, jobs=args.jobs or os.cpu_count() or 1)
     for name, kind in done.items():
         print(f"{name}: {kind} ({model_file(name)})")
+    from perception.compiled import compile_kernels
+
+    print("perception kernels (numba): compiling or loading them ...", flush=True)
+    print(f"perception kernels: ready in {compile_kernels():.1f} s (cached in perception/__pycache__)")
     return 0
 
 
@@ -105,7 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
         "the ones shipped in perception/models/, or else train them on synthetic data "
         "(minutes) and cache them. This loads them, training the missing ones now, in "
         "parallel; processes that need a model being trained wait for it. --retrain makes "
-        "them afresh (`--retrain --into perception/models` remakes the shipped ones).",
+        "them afresh (`--retrain --into perception/models` remakes the shipped ones). Then "
+        "it compiles the tracker's numba kernels (~30 s once; cached beside the code).",
     )
     models.add_argument("--retrain", action="store_true",
                         help="train afresh, ignoring the cached and the shipped models")

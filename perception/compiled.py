@@ -1,0 +1,32 @@
+"""Compile the tracker's numba kernels before they are first needed.
+
+numba compiles a kernel on its first call (~30 s for all of them on this 2-core
+machine) and keeps the machine code in `perception/__pycache__` (`cache=True`),
+so every later process loads it in milliseconds. `gesturearm models` (the first
+step of `make test`) calls `compile_kernels`, so that the test workers and the
+nodes they start find the cache filled instead of each compiling the same code.
+"""
+
+from __future__ import annotations
+
+import time
+
+
+def compile_kernels() -> float:
+    """Track one rendered front-view frame, which calls every kernel with the argument
+    types of live use (a cache hit when compiled before). Returns the seconds it took.
+    """
+    import numpy as np
+
+    from perception.datasets import operator
+    from perception.poses import sample_front
+    from perception.scene import SceneConfig, SceneRenderer
+    from perception.tracker import HandTracker
+
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    op = operator(0)
+    s = sample_front(rng, "224x171", op)
+    frame = SceneRenderer(s.camera, SceneConfig()).render(op, s.pose, rng=rng).frame
+    HandTracker().update(frame)
+    return time.perf_counter() - t0

@@ -1,0 +1,67 @@
+"""Compiled (numba) per-pixel passes of the tracker: foreground and the subsampled grid.
+
+Each replaces half a dozen whole-image numpy expressions (and their temporaries)
+by one pass over the pixels; `HandTracker` documents what they compute.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def foreground(median, raw, near_m, far_m, rays, up_row, floor_min, use_floor,
+               background, bg_limit, use_bg):
+    """The filtered depth (the median where it has a reading, else the raw depth: thin
+    parts keep theirs) and the foreground: inside (near_m, far_m), above the floor
+    (world height depth * (ray . up_row[:3]) + up_row[3] > floor_min, with up_row the
+    world-z row of the camera pose, when use_floor) and, where a background is
+    known (background > 0, when use_bg), nearer than bg_limit.
+    """
+    h, w = raw.shape
+    depth = np.empty((h, w), np.float32)
+    fg = np.empty((h, w), np.bool_)
+    for r in range(h):
+        for c in range(w):
+            d = median[r, c]
+            if not d > 0:
+                d = raw[r, c]
+            depth[r, c] = d
+            ok = d > near_m and d < far_m
+            if ok and use_floor:
+                ok = d * (rays[r, c, 0] * up_row[0] + rays[r, c, 1] * up_row[1]
+                          + rays[r, c, 2] * up_row[2]) + up_row[3] > floor_min
+            if ok and use_bg:
+                ok = background[r, c] <= 0 or d < bg_limit[r, c]
+            fg[r, c] = ok
+    return depth, fg
+
+
+@njit(cache=True, nogil=True)
+def grid_geometry(depth, fg, rays, stride, up, height_offset, lateral):
+    """Every `stride`-th pixel: its camera-frame point (hg, wg, 3) [m], its height along
+    `up` plus `height_offset`, its coordinate along `lateral`, and its foreground flag.
+    """
+    h, w = depth.shape
+    hg = (h + stride - 1) // stride
+    wg = (w + stride - 1) // stride
+    pts = np.empty((hg, wg, 3))
+    height = np.empty((hg, wg))
+    lat = np.empty((hg, wg))
+    mask = np.empty((hg, wg), np.bool_)
+    for i in range(hg):
+        r = i * stride
+        for j in range(wg):
+            c = j * stride
+            d = depth[r, c]
+            x = rays[r, c, 0] * d
+            y = rays[r, c, 1] * d
+            z = rays[r, c, 2] * d
+            pts[i, j, 0] = x
+            pts[i, j, 1] = y
+            pts[i, j, 2] = z
+            height[i, j] = x * up[0] + y * up[1] + z * up[2] + height_offset
+            lat[i, j] = x * lateral[0] + y * lateral[1] + z * lateral[2]
+            mask[i, j] = fg[r, c]
+    return pts, height, lat, mask
