@@ -11,18 +11,20 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def foreground(median, raw, near_m, far_m, rays, up_row, floor_min, use_floor,
+def foreground(median, raw, near_m, far_m, up_col, up_row, floor_min, use_floor,
                background, bg_limit, use_bg):
     """The filtered depth (the median where it has a reading, else the raw depth: thin
-    parts keep theirs) and the foreground: inside (near_m, far_m), above the floor
-    (world height depth * (ray . up_row[:3]) + up_row[3] > floor_min, with up_row the
-    world-z row of the camera pose, when use_floor) and, where a background is
-    known (background > 0, when use_bg), nearer than bg_limit.
+    parts keep theirs) and the foreground: inside (near_m, far_m), above the floor (when
+    use_floor: world height depth * (up_col[c] + up_row[r]) > floor_min, the two terms
+    splitting the world height per unit depth of each pixel's ray by column and row, so
+    no per-pixel ray image is read) and, where a background is known (background > 0,
+    when use_bg), nearer than bg_limit.
     """
     h, w = raw.shape
     depth = np.empty((h, w), np.float32)
     fg = np.empty((h, w), np.bool_)
     for r in range(h):
+        ur = up_row[r] if use_floor else 0.0
         for c in range(w):
             d = median[r, c]
             if not d > 0:
@@ -30,8 +32,7 @@ def foreground(median, raw, near_m, far_m, rays, up_row, floor_min, use_floor,
             depth[r, c] = d
             ok = d > near_m and d < far_m
             if ok and use_floor:
-                ok = d * (rays[r, c, 0] * up_row[0] + rays[r, c, 1] * up_row[1]
-                          + rays[r, c, 2] * up_row[2]) + up_row[3] > floor_min
+                ok = d * (up_col[c] + ur) > floor_min
             if ok and use_bg:
                 ok = background[r, c] <= 0 or d < bg_limit[r, c]
             fg[r, c] = ok
@@ -65,3 +66,26 @@ def grid_geometry(depth, fg, rays, stride, up, height_offset, lateral):
             lat[i, j] = x * lateral[0] + y * lateral[1] + z * lateral[2]
             mask[i, j] = fg[r, c]
     return pts, height, lat, mask
+
+
+_F32_MAX = np.float32(np.finfo(np.float32).max)
+
+
+@njit(cache=True, nogil=True)
+def finite_depth(depth):
+    """np.nan_to_num of a float32 image (NaN -> 0, +-inf -> +-float32 max) in one pass
+    (numpy's takes ~4 ms at 640x480: a pass per kind of value).
+    """
+    h, w = depth.shape
+    out = np.empty((h, w), np.float32)
+    for r in range(h):
+        for c in range(w):
+            v = depth[r, c]
+            if np.isnan(v):
+                v = 0.0
+            elif v > _F32_MAX:
+                v = _F32_MAX
+            elif v < -_F32_MAX:
+                v = -_F32_MAX
+            out[r, c] = v
+    return out

@@ -81,27 +81,32 @@ def _square(a: np.ndarray, n: int) -> np.ndarray:
     return cv2.resize(out, (n, n), interpolation=cv2.INTER_AREA)
 
 
-def mask_hog(crop: np.ndarray, n: int = 32, cell: int = 8, bins: int = 9) -> np.ndarray:
-    """Gradient-orientation histograms (HOG-like, 4x4 cells) of the hand mask, L2-normalised."""
-    m = _square(hand_mask(crop).astype(np.float32), n)
+def mask_hog(mask: np.ndarray, n: int = 32, cell: int = 8, bins: int = 9) -> np.ndarray:
+    """Gradient-orientation histograms (HOG-like, 4x4 cells) of a hand mask, L2-normalised."""
+    m = _square(mask.astype(np.float32), n)
     gx = cv2.Sobel(m, cv2.CV_32F, 1, 0)
     gy = cv2.Sobel(m, cv2.CV_32F, 0, 1)
     mag = np.hypot(gx, gy)
-    ang = np.minimum(((np.arctan2(gy, gx) % np.pi) / np.pi * bins).astype(int), bins - 1)
+    edge = mag > 0  # the orientation of the rest would count with weight 0
+    ang = np.minimum(((np.arctan2(gy[edge], gx[edge]) % np.pi) / np.pi * bins).astype(int),
+                     bins - 1)
     k = n // cell
     cell_id = (np.arange(n)[:, None] // cell) * k + (np.arange(n)[None, :] // cell)
-    h = np.bincount((cell_id * bins + ang).ravel(), weights=mag.ravel(), minlength=k * k * bins)
+    h = np.bincount(cell_id[edge] * bins + ang, weights=mag[edge], minlength=k * k * bins)
     return h / (np.linalg.norm(h) + 1e-9)
 
 
 def shape_features(crop: np.ndarray) -> np.ndarray:
     """The `shape_svm` feature vector of one crop (fixed length): silhouette + mask HOG."""
-    return np.concatenate([_silhouette(crop), mask_hog(crop)])
+    mask = hand_mask(crop)
+    return np.concatenate([_silhouette(mask), mask_hog(mask)])
 
 
-def _silhouette(crop: np.ndarray) -> np.ndarray:
-    """Scale-free silhouette numbers: solidity, defects, extent, elongation, Hu, occupancy."""
-    mask = hand_mask(crop).astype(np.uint8)
+def _silhouette(hand: np.ndarray) -> np.ndarray:
+    """Scale-free silhouette numbers of a hand mask: solidity, defects, extent, elongation,
+    Hu, occupancy.
+    """
+    mask = hand.astype(np.uint8)
     n_feat = 12 + 64 + 16  # head numbers, 8x8 occupancy, 16 orientation bins
     if mask.sum() < 5:
         return np.zeros(n_feat)
@@ -120,9 +125,10 @@ def _silhouette(crop: np.ndarray) -> np.ndarray:
     x, y, w, h = cv2.boundingRect(c)
     extent = area / max(w * h, 1)
     mu = cv2.moments(c)
-    cov = np.array([[mu["mu20"], mu["mu11"]], [mu["mu11"], mu["mu02"]]]) / max(mu["m00"], 1)
-    ev = np.sort(np.linalg.eigvalsh(cov))
-    elong = np.sqrt(ev[0] / max(ev[1], 1e-9))
+    # eigenvalues of the second-moment matrix [[a, b], [b, c]], in closed form
+    a, b, c2 = (mu[k] / max(mu["m00"], 1) for k in ("mu20", "mu11", "mu02"))
+    r = np.hypot(0.5 * (a - c2), b)
+    elong = np.sqrt(max(0.5 * (a + c2) - r, 0.0) / max(0.5 * (a + c2) + r, 1e-9))
     scale = np.sqrt(area)
     depths = []
     hull_idx = cv2.convexHull(c, returnPoints=False)
@@ -140,8 +146,9 @@ def _silhouette(crop: np.ndarray) -> np.ndarray:
     gx = cv2.Sobel(m.astype(np.float32), cv2.CV_32F, 1, 0)
     gy = cv2.Sobel(m.astype(np.float32), cv2.CV_32F, 0, 1)
     mag = np.hypot(gx, gy)
-    ang = (np.arctan2(gy, gx) % np.pi) / np.pi * 16
-    hog = np.bincount(np.minimum(ang.astype(int), 15).ravel(), weights=mag.ravel(), minlength=16)
+    edge = mag > 0
+    ang = (np.arctan2(gy[edge], gx[edge]) % np.pi) / np.pi * 16
+    hog = np.bincount(np.minimum(ang.astype(int), 15), weights=mag[edge], minlength=16)
     hog = hog / max(hog.sum(), 1e-9)
     head = np.array([solidity, extent, elong, perim / scale, *depths, *hu, float(len(depths))])
     return np.concatenate([head, occ.ravel(), hog])

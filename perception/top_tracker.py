@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
+from perception import image_kernels as ik
 from perception.frame import DepthFrame
 from perception.geodesic import bridge_components, build_graph, local_maxima, path_to, sample_route
 from perception.tracker import HAND_REACH_M, Hand, HandTracker, TrackerConfig, TrackResult
@@ -87,7 +88,7 @@ class TopViewTracker(HandTracker):
         cfg, top_cfg = self.config, self.top
         t0 = time.perf_counter()
         ms: dict[str, float] = {}
-        raw = np.nan_to_num(frame.depth, nan=0.0).astype(np.float32)
+        raw = ik.finite_depth(np.ascontiguousarray(frame.depth, dtype=np.float32))
         depth_s, fg = self._foreground(frame, cv2.medianBlur(raw, 5), raw)
         # flying pixels: between a near and a far neighbour, on no surface (they would join
         # a hand to the table below it)

@@ -158,11 +158,16 @@ class HandTracker:
         cfg = self.config
         self._ensure_rays(frame)
         use_floor = frame.frame_id != "camera"
-        up_row = np.ascontiguousarray(frame.T_world_camera[2], dtype=np.float64)
+        k = frame.intrinsics
+        t = frame.T_world_camera[2]  # world z = t . (depth * ray, 1), ray = (u, v, 1)
+        up_col = (np.arange(k.width) - k.cx) / k.fx * t[0]
+        # the camera height t[3] goes into the threshold, as a height over the floor
+        up_row = (np.arange(k.height) - k.cy) / k.fy * t[1] + t[2]
         use_bg = self.background is not None and self.background.shape == raw.shape
         bg, lim = (self.background, self._bg_limit) if use_bg else (self._no_image_f32,) * 2
-        return ik.foreground(median, raw, cfg.near_m, cfg.far_m, self._rays, up_row,
-                             cfg.floor_z_m + cfg.floor_margin_m, use_floor, bg, lim, use_bg)
+        return ik.foreground(median, raw, cfg.near_m, cfg.far_m, up_col, up_row,
+                             cfg.floor_z_m + cfg.floor_margin_m - float(t[3]), use_floor, bg,
+                             lim, use_bg)
 
     def update(self, frame: DepthFrame) -> TrackResult:
         """Track the hands in one frame."""
@@ -171,8 +176,9 @@ class HandTracker:
         ms: dict[str, float] = {}
         # a 5x5 median against range noise and flying pixels: noisy depth makes geodesic
         # paths zigzag (3x too long at 2.5 m with ToF noise)
-        raw = np.nan_to_num(frame.depth, nan=0.0).astype(np.float32)
-        depth_s, fg = self._foreground(frame, cv2.medianBlur(raw, 5), raw)
+        raw = ik.finite_depth(np.ascontiguousarray(frame.depth, dtype=np.float32))
+        median = cv2.medianBlur(raw, 5)
+        depth_s, fg = self._foreground(frame, median, raw)
         t1 = time.perf_counter()
         ms["foreground"] = (t1 - t0) * 1e3
         n_fg = int(np.count_nonzero(fg))

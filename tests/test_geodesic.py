@@ -153,3 +153,12 @@ def test_the_3x3_eigen_solver_agrees_with_lapack():
         assert np.allclose(w, w_ref, rtol=1e-9, atol=1e-14 * np.abs(w_ref).max())
         assert np.allclose(v.T @ v, np.eye(3), atol=1e-12)
         assert np.allclose(v @ np.diag(w) @ v.T, m, atol=1e-12 * np.abs(m).max())
+
+
+def test_the_depth_cleaner_maps_non_finite_readings_as_numpy_does():
+    from perception.image_kernels import finite_depth
+
+    a = np.random.default_rng(1).random((40, 50)).astype(np.float32)
+    a[3, 4], a[5, 6], a[7, 8] = np.nan, np.inf, -np.inf
+    out = finite_depth(a)
+    assert out.dtype == np.float32 and np.array_equal(out, np.nan_to_num(a, nan=0.0))
