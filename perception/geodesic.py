@@ -93,9 +93,9 @@ def build_graph(points_grid: np.ndarray, mask_grid: np.ndarray, stride: int,
         cut_m: edges longer than this [m] are left out (depth jumps).
     """
     pts = np.ascontiguousarray(points_grid, dtype=np.float64)
-    node_of, r, c, indptr, indices, data = gk.build_grid_graph(
+    node_of, r, c, nodes, indptr, indices, data = gk.build_grid_graph(
         pts, np.ascontiguousarray(mask_grid, dtype=np.bool_), float(cut_m), gk._DR, gk._DC)
-    return BodyGraph(r * stride, c * stride, pts[r, c], indptr, indices, data, node_of, stride)
+    return BodyGraph(r * stride, c * stride, nodes, indptr, indices, data, node_of, stride)
 
 
 def path_to(predecessors: np.ndarray, node: int, limit: int = 100000) -> np.ndarray:

@@ -29,7 +29,8 @@ def build_grid_graph(points, mask, cut_m, dr, dc):
     """Nodes where `mask` (hg, wg) is set, row-major; an edge to each 8-neighbour node
     whose 3D distance (from `points`, (hg, wg, 3) [m]) is below `cut_m`.
 
-    Returns node_of (hg, wg) (-1: no node), grid rows, grid cols, indptr, indices, data.
+    Returns node_of (hg, wg) (-1: no node), grid rows, grid cols, node points (n, 3),
+    indptr, indices, data.
     """
     hg, wg = mask.shape
     node_of = np.full((hg, wg), -1, np.int64)
@@ -41,6 +42,7 @@ def build_grid_graph(points, mask, cut_m, dr, dc):
                 n += 1
     rows = np.empty(n, np.int64)
     cols = np.empty(n, np.int64)
+    pts = np.empty((n, 3))
     indptr = np.zeros(n + 1, np.int32)
     indices = np.empty(8 * n, np.int32)
     data = np.empty(8 * n, np.float64)
@@ -53,6 +55,7 @@ def build_grid_graph(points, mask, cut_m, dr, dc):
             rows[i] = r
             cols[i] = c
             x, y, z = points[r, c, 0], points[r, c, 1], points[r, c, 2]
+            pts[i, 0], pts[i, 1], pts[i, 2] = x, y, z
             for o in range(8):
                 rr = r + dr[o]
                 cc = c + dc[o]
@@ -71,69 +74,71 @@ def build_grid_graph(points, mask, cut_m, dr, dc):
                     k += 1
             i += 1
             indptr[i] = k
-    return node_of, rows, cols, indptr, indices[:k].copy(), data[:k].copy()
-
-
-@njit(cache=True, nogil=True)
-def _heap_push(keys, vals, size, key, val):
-    i = size
-    keys[i] = key
-    vals[i] = val
-    while i > 0:
-        p = (i - 1) >> 1
-        if keys[p] <= keys[i]:
-            break
-        keys[p], keys[i] = keys[i], keys[p]
-        vals[p], vals[i] = vals[i], vals[p]
-        i = p
-    return size + 1
-
-
-@njit(cache=True, nogil=True)
-def _heap_pop(keys, vals, size):
-    key, val = keys[0], vals[0]
-    size -= 1
-    keys[0] = keys[size]
-    vals[0] = vals[size]
-    i = 0
-    while True:
-        a = 2 * i + 1
-        if a >= size:
-            break
-        b = a + 1
-        m = b if b < size and keys[b] < keys[a] else a
-        if keys[i] <= keys[m]:
-            break
-        keys[m], keys[i] = keys[i], keys[m]
-        vals[m], vals[i] = vals[i], vals[m]
-        i = m
-    return key, val, size
+    return node_of, rows, cols, pts, indptr, indices[:k].copy(), data[:k].copy()
 
 
 @njit(cache=True, nogil=True)
 def dijkstra_into(indptr, indices, data, sources, limit, dist, pred):
     """Distances from the nearest of `sources` into `dist` (pre-filled with inf) and
     predecessors into `pred` (pre-filled with NO_PRED); nodes beyond `limit` stay inf.
+
+    A binary heap of node ids keyed by `dist`, with each node's place in it (`pos`), so
+    a shorter path moves the node up instead of adding an entry: the heap holds the
+    frontier only.
     """
-    cap = len(indices) + len(sources) + 1
-    keys = np.empty(cap, np.float64)
-    vals = np.empty(cap, np.int64)
+    n = len(indptr) - 1
+    heap = np.empty(n, np.int64)
+    pos = np.full(n, -1, np.int64)  # -1: not reached yet, -2: settled
     size = 0
     for s in sources:
-        if dist[s] > 0.0:
+        if pos[s] == -1:
             dist[s] = 0.0
-            size = _heap_push(keys, vals, size, 0.0, s)
+            heap[size] = s
+            pos[s] = size
+            size += 1  # all keys 0: already a heap
     while size > 0:
-        d, u, size = _heap_pop(keys, vals, size)
-        if d > dist[u]:
-            continue  # a stale entry: u was reached shorter since
+        u = heap[0]
+        pos[u] = -2
+        size -= 1
+        if size > 0:  # the last entry sifts down from the root
+            last = heap[size]
+            dl = dist[last]
+            i = 0
+            while True:
+                a = 2 * i + 1
+                if a >= size:
+                    break
+                b = a + 1
+                m = b if b < size and dist[heap[b]] < dist[heap[a]] else a
+                if dist[heap[m]] >= dl:
+                    break
+                heap[i] = heap[m]
+                pos[heap[i]] = i
+                i = m
+            heap[i] = last
+            pos[last] = i
+        du = dist[u]
         for j in range(indptr[u], indptr[u + 1]):
             v = indices[j]
-            nd = d + data[j]
+            if pos[v] == -2:
+                continue
+            nd = du + data[j]
             if nd < dist[v] and nd <= limit:
                 dist[v] = nd
                 pred[v] = u
-                size = _heap_push(keys, vals, size, nd, v)
+                i = pos[v]
+                if i < 0:
+                    i = size
+                    size += 1
+                while i > 0:  # sift up
+                    p = (i - 1) >> 1
+                    if dist[heap[p]] <= nd:
+                        break
+                    heap[i] = heap[p]
+                    pos[heap[i]] = i
+                    i = p
+                heap[i] = v
+                pos[v] = i
 
 
 @njit(cache=True, nogil=True)

@@ -112,6 +112,8 @@ class HandTracker:
         self._up_key = None
         self._ray_up = None
         self._no_image_f32 = np.zeros((1, 1), np.float32)  # the kernel's unused background
+        self._lat_key = None
+        self._lat = None
 
     def set_background(self, frames: list[np.ndarray]) -> None:
         """Learn the static scene from depth images without the operator: the per-pixel
@@ -366,7 +368,14 @@ class HandTracker:
         return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
 
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
-        """The operator's right, camera frame (horizontal)."""
+        """The operator's right, camera frame (horizontal); kept while pose and facing hold."""
+        cfg = self.config
+        key = (frame.frame_id, frame.T_world_camera.tobytes(), up.tobytes(), cfg.facing_world)
+        if key != self._lat_key:
+            self._lat_key, self._lat = key, self._compute_lateral_axis(frame, up)
+        return self._lat
+
+    def _compute_lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         cfg = self.config
         if cfg.facing_world is not None and frame.frame_id != "camera":
             facing = frame.T_world_camera[:3, :3].T @ np.asarray(cfg.facing_world, dtype=float)
