@@ -5,6 +5,9 @@ machine) and keeps the machine code in `perception/__pycache__` (`cache=True`),
 so every later process loads it in milliseconds. `gesturearm models` (the first
 step of `make test`) calls `compile_kernels`, so that the test workers and the
 nodes they start find the cache filled instead of each compiling the same code.
+Where the package folder is read-only, numba keeps it in a per-user cache, or in
+$NUMBA_CACHE_DIR when that is set. A kernel calls only kernels of its own file:
+numba re-validates a cached kernel against its own source file only.
 """
 
 from __future__ import annotations
