@@ -42,7 +42,7 @@ class TrackerConfig:
     floor_z_m: float = -0.75  # [m] world height of the floor (the robot's table top is 0)
     floor_margin_m: float = 0.04  # ignore points this close to the floor
     bg_margin_m: float = 0.06  # foreground = nearer than the background by this much
-    target_nodes: int = 2500  # the grid stride is chosen to give about this many body nodes
+    target_nodes: int = 2500  # the grid stride is the smallest giving at most this many body nodes
     cut_m: float = 0.10  # edges longer than this are cut
     min_branch_m: float = 0.30  # an extremity this close (geodesic) to a source is not a limb
     max_extremities: int = 7
@@ -187,7 +187,7 @@ class HandTracker:
         empty = TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
         if n_fg < 50:
             return empty
-        stride = max(1, int(np.sqrt(n_fg / cfg.target_nodes) + 0.5))
+        stride = max(1, int(np.ceil(np.sqrt(n_fg / cfg.target_nodes))))
         up = frame.up_camera
         lateral_axis = self._lateral_axis(frame, up)
         # per grid cell: its point, its height above the floor (up to the camera's, for a
