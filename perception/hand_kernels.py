@@ -124,7 +124,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
     """
     empty = np.zeros(0, np.int64)
     z3 = np.zeros(3)
-    eye = np.zeros((3, 3))
+    no_r = np.zeros((3, 3))  # the rotation returned with a refusal (unused)
     n = len(d_tip)
     near = np.empty(n, np.int64)
     m = 0
@@ -133,7 +133,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
             near[m] = i
             m += 1
     if m < 3:
-        return 1, 0.0, z3, eye, z3, 0.0, empty, empty
+        return 1, 0.0, z3, no_r, z3, 0.0, empty, empty
     tip_p = points[tip].copy()
     # only nodes near the branch's line: the mean direction to the far half of them
     n_far = 0
@@ -164,7 +164,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
                 k += 1
         m = k
     if m < 3:
-        return 2, 0.0, z3, eye, z3, 0.0, empty, empty
+        return 2, 0.0, z3, no_r, z3, 0.0, empty, empty
     pn = np.empty((m, 3))
     for a in range(m):
         for j in range(3):
@@ -172,7 +172,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
     _, cov0 = _moments(pn, np.ones(m), np.ones(m, np.bool_))
     ev0, _ = eigh3(cov0)
     if need_elongated and ev0[2] < 1.56 * ev0[1]:  # sqrt ratio 1.25; torso corners 1.03-1.3
-        return 3, np.sqrt(ev0[2] / max(ev0[1], 1e-12)), z3, eye, z3, 0.0, empty, empty
+        return 3, np.sqrt(ev0[2] / max(ev0[1], 1e-12)), z3, no_r, z3, 0.0, empty, empty
     # the full-resolution pixels of these grid cells with a depth near their cell's
     h, w = raw.shape
     cap = m * stride * stride
@@ -202,7 +202,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
                         p[k, e] = rays[r, c, e] * z
                     k += 1
     if k < 5:
-        return 4, 0.0, z3, eye, z3, 0.0, empty, empty
+        return 4, 0.0, z3, no_r, z3, 0.0, empty, empty
     # the branch axis: principal direction of hand + forearm, pointing to the forearm
     mean, cov = _moments(p[:k], area_px[:k], np.ones(k, np.bool_))
     _, vecs = eigh3(cov)
@@ -269,9 +269,9 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
                 n_edge += 1
             n_sel += 1
     if n_edge > max(2.0, 0.04 * n_sel):
-        return 5, 0.0, z3, eye, z3, 0.0, empty, empty
+        return 5, 0.0, z3, no_r, z3, 0.0, empty, empty
     if not (min_area <= area <= max_area):
-        return 6, area, z3, eye, z3, area, empty, empty
+        return 6, area, z3, no_r, z3, area, empty, empty
     centroid, cov = _moments(p[:n_sel], area_px[:n_sel], np.ones(n_sel, np.bool_))
     _, evecs = eigh3(cov)
     sign = -1.0 if _dot(evecs[:, 0], centroid) > 0 else 1.0  # the visible side faces the camera
