@@ -97,7 +97,9 @@ class TopViewTracker(HandTracker):
         hi = cv2.dilate(depth_s, k3)
         fg &= ~((depth_s - lo > top_cfg.flying_m) & (hi - depth_s > top_cfg.flying_m))
         if top_cfg.work_z_m is not None:
-            fg &= depth_s * self._ray_up_for(frame) + frame.T_world_camera[2, 3] > top_cfg.work_z_m
+            up_col, up_row = self._height_per_depth(frame)
+            fg &= depth_s * (up_row[:, None] + up_col[None, :]) \
+                > top_cfg.work_z_m - frame.T_world_camera[2, 3]
         ms["foreground"] = (time.perf_counter() - t0) * 1e3
         empty = TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
         n_fg = int(np.count_nonzero(fg))

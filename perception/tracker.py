@@ -109,8 +109,6 @@ class HandTracker:
         self._prev: dict[str, np.ndarray] = {}
         self._rays_key = None
         self._rays = None
-        self._up_key = None
-        self._ray_up = None
         self._no_image_f32 = np.zeros((1, 1), np.float32)  # the kernel's unused background
         self._lat_key = None
         self._lat = None
@@ -140,16 +138,18 @@ class HandTracker:
         key = (k.fx, k.fy, k.cx, k.cy, k.width, k.height)
         if key != self._rays_key:
             self._rays, self._rays_key = k.rays(), key
-            self._up_key = None
 
-    def _ray_up_for(self, frame: DepthFrame) -> np.ndarray:
-        """World z per unit depth along each pixel's ray (cached while the pose holds)."""
-        self._ensure_rays(frame)
-        T = frame.T_world_camera
-        key = tuple(np.round(T[2, :], 9))
-        if key != self._up_key:
-            self._ray_up, self._up_key = self._rays @ T[2, :3], key
-        return self._ray_up
+    @staticmethod
+    def _height_per_depth(frame: DepthFrame) -> tuple[np.ndarray, np.ndarray]:
+        """World z per unit depth along each pixel's ray, split as up_col[c] + up_row[r]
+        (ray = (u, v, 1), so z = t . (depth * ray, 1) with t the pose's world-z row); the
+        camera's own height t[3] is left out. No per-pixel image is made.
+        """
+        k = frame.intrinsics
+        t = frame.T_world_camera[2]
+        up_col = (np.arange(k.width) - k.cx) / k.fx * t[0]
+        up_row = (np.arange(k.height) - k.cy) / k.fy * t[1] + t[2]
+        return up_col, up_row
 
     def _foreground(self, frame: DepthFrame, median: np.ndarray, raw: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
@@ -160,16 +160,12 @@ class HandTracker:
         cfg = self.config
         self._ensure_rays(frame)
         use_floor = frame.frame_id != "camera"
-        k = frame.intrinsics
-        t = frame.T_world_camera[2]  # world z = t . (depth * ray, 1), ray = (u, v, 1)
-        up_col = (np.arange(k.width) - k.cx) / k.fx * t[0]
-        # the camera height t[3] goes into the threshold, as a height over the floor
-        up_row = (np.arange(k.height) - k.cy) / k.fy * t[1] + t[2]
+        up_col, up_row = self._height_per_depth(frame)
         use_bg = self.background is not None and self.background.shape == raw.shape
         bg, lim = (self.background, self._bg_limit) if use_bg else (self._no_image_f32,) * 2
-        return ik.foreground(median, raw, cfg.near_m, cfg.far_m, up_col, up_row,
-                             cfg.floor_z_m + cfg.floor_margin_m - float(t[3]), use_floor, bg,
-                             lim, use_bg)
+        floor_min = cfg.floor_z_m + cfg.floor_margin_m - float(frame.T_world_camera[2, 3])
+        return ik.foreground(median, raw, cfg.near_m, cfg.far_m, up_col, up_row, floor_min,
+                             use_floor, bg, lim, use_bg)
 
     def update(self, frame: DepthFrame) -> TrackResult:
         """Track the hands in one frame."""
