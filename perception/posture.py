@@ -81,18 +81,25 @@ def _square(a: np.ndarray, n: int) -> np.ndarray:
     return cv2.resize(out, (n, n), interpolation=cv2.INTER_AREA)
 
 
+def _edge_orientations(img: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where a float32 image's Sobel gradient is non-zero: that mask, the gradient's
+    magnitude there and its orientation as a fraction of pi, in [0, 1) (unsigned). The
+    pixels left out would count with weight 0 in any orientation histogram.
+    """
+    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0)
+    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1)
+    mag = np.hypot(gx, gy)
+    edge = mag > 0
+    return edge, mag[edge], (np.arctan2(gy[edge], gx[edge]) % np.pi) / np.pi
+
+
 def mask_hog(mask: np.ndarray, n: int = 32, cell: int = 8, bins: int = 9) -> np.ndarray:
     """Gradient-orientation histograms (HOG-like, 4x4 cells) of a hand mask, L2-normalised."""
-    m = _square(mask.astype(np.float32), n)
-    gx = cv2.Sobel(m, cv2.CV_32F, 1, 0)
-    gy = cv2.Sobel(m, cv2.CV_32F, 0, 1)
-    mag = np.hypot(gx, gy)
-    edge = mag > 0  # the orientation of the rest would count with weight 0
-    ang = np.minimum(((np.arctan2(gy[edge], gx[edge]) % np.pi) / np.pi * bins).astype(int),
-                     bins - 1)
+    edge, mag, frac = _edge_orientations(_square(mask.astype(np.float32), n))
+    ang = np.minimum((frac * bins).astype(int), bins - 1)
     k = n // cell
     cell_id = (np.arange(n)[:, None] // cell) * k + (np.arange(n)[None, :] // cell)
-    h = np.bincount(cell_id[edge] * bins + ang, weights=mag[edge], minlength=k * k * bins)
+    h = np.bincount(cell_id[edge] * bins + ang, weights=mag, minlength=k * k * bins)
     return h / (np.linalg.norm(h) + 1e-9)
 
 
@@ -143,12 +150,8 @@ def _silhouette(hand: np.ndarray) -> np.ndarray:
     hu = cv2.HuMoments(mu).ravel()[:3]
     hu = -np.sign(hu) * np.log10(np.abs(hu) + 1e-12)
     occ = cv2.resize(m[y:y + h, x:x + w].astype(np.float32), (8, 8), interpolation=cv2.INTER_AREA)
-    gx = cv2.Sobel(m.astype(np.float32), cv2.CV_32F, 1, 0)
-    gy = cv2.Sobel(m.astype(np.float32), cv2.CV_32F, 0, 1)
-    mag = np.hypot(gx, gy)
-    edge = mag > 0
-    ang = (np.arctan2(gy[edge], gx[edge]) % np.pi) / np.pi * 16
-    hog = np.bincount(np.minimum(ang.astype(int), 15), weights=mag[edge], minlength=16)
+    _, mag, frac = _edge_orientations(m.astype(np.float32))
+    hog = np.bincount(np.minimum((frac * 16).astype(int), 15), weights=mag, minlength=16)
     hog = hog / max(hog.sum(), 1e-9)
     head = np.array([solidity, extent, elong, perim / scale, *depths, *hu, float(len(depths))])
     return np.concatenate([head, occ.ravel(), hog])
