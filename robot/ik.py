@@ -21,8 +21,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv, dpotrf
 
+from robot import ik_kernels as kernels
 from robot.errors import InvalidTarget
 from robot.model import ArmModel
 
@@ -31,6 +31,7 @@ SHOULDER_Z = 0.36  # [m] height of A2, centre of the reachable sphere
 REACH = 0.42 + 0.40 + 0.126 + 0.085  # [m] A2 to the TCP with the arm straight
 _SHOULDER = np.array([0.0, 0.0, SHOULDER_Z])
 _EYE3 = np.eye(3)
+_NO_PREV = np.zeros(7)  # dq_prev not given (not read)
 
 
 class IkStatus(IntEnum):
@@ -85,13 +86,14 @@ def pose_from(p_world: np.ndarray, quat_xyzw: np.ndarray) -> pin.SE3:
         raise InvalidTarget(f"position must have shape (3,), got {p_arr.shape}")
     if q_arr.shape != (4,):
         raise InvalidTarget(f"quaternion must have shape (4,) as (x, y, z, w), got {q_arr.shape}")
-    if not (np.isfinite(p_arr).all() and np.isfinite(q_arr).all()):
-        raise InvalidTarget(f"target has NaN or inf: p={p_arr.tolist()}, q={q_arr.tolist()}")
-    norm = math.sqrt(q_arr @ q_arr)
+    x, y, z, w = q_list = q_arr.tolist()  # plain floats: called at every control tick
+    if not all(map(math.isfinite, p_arr.tolist() + q_list)):
+        raise InvalidTarget(f"target has NaN or inf: p={p_arr.tolist()}, q={q_list}")
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
     if abs(norm - 1.0) > 1e-3:
         raise InvalidTarget(f"quaternion norm is {norm:.6f}, expected 1 (within 1e-3)")
-    x, y, z, w = q_arr / norm
-    return pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), p_arr)
+    return pin.SE3(pin.Quaternion(w / norm, x / norm, y / norm, z / norm).toRotationMatrix(),
+                   p_arr)
 
 
 def check_pose(target: pin.SE3) -> None:
@@ -144,8 +146,7 @@ def _task(
         err, jac = err * w, jac * w[:, None]
     manip = np.nan
     if need_manip:
-        chol, info = dpotrf(jac @ jac.T)
-        manip = float(chol.diagonal().prod()) if info == 0 else 0.0
+        manip = kernels.manipulability(jac)
     return _Task(err, jac, float(np.sqrt(e_pos @ e_pos)), rot_err, manip)
 
 
@@ -157,82 +158,16 @@ def _damping(manip: float, cfg: IkConfig) -> float:
     return lam2
 
 
-def _dls(jac: np.ndarray, err: np.ndarray, lam2: float, pull: np.ndarray | None) -> np.ndarray:
-    """Damped least-squares step, plus `pull` projected into the task's null space."""
-    A = jac @ jac.T
-    A.ravel()[:: A.shape[0] + 1] += lam2
-    if pull is None:
-        _, x, _ = dposv(A, err)
-        return jac.T @ x
-    # J^T A^-1 err + (I - J^T A^-1 J) pull, with one solve
-    _, x, _ = dposv(A, err - jac @ pull)
-    return jac.T @ x + pull
-
-
-def _bounded_step(
-    q: np.ndarray, task: _Task, lam2: float, lo: np.ndarray, hi: np.ndarray,
-    pull: np.ndarray | None, gain: float = 1.0,
-) -> tuple[np.ndarray, bool]:
+def _bounded_step(task: _Task, lam2: float, lo: np.ndarray, hi: np.ndarray,
+                  gain: float = 1.0) -> tuple[np.ndarray, bool]:
     """The DLS step toward `gain` x the error, with every joint that would cross a bound
-    frozen at it and the rest solved again; also says whether a bound was hit.
+    frozen at it and the rest solved again (`robot.ik_kernels.bounded_step`); also says
+    whether a bound was hit.
     """
-    err0 = task.err if gain == 1.0 else gain * task.err
-    dq = _dls(task.jac, err0, lam2, pull)
-    over = (dq < lo) | (dq > hi)
-    if not over.any():
-        return dq, False
-    free = ~over
-    for _ in range(len(q)):
-        dq[over] = np.clip(dq[over], lo[over], hi[over])
-        if not free.any():
-            break
-        err = err0 - task.jac[:, ~free] @ dq[~free]
-        dq[free] = _dls(task.jac[:, free], err, lam2, None if pull is None else pull[free])
-        over = free & ((dq < lo) | (dq > hi))
-        if not over.any():
-            break
-        free &= ~over
-    return np.clip(dq, lo, hi), True
-
-
-def _streaming_step(
-    arm: ArmModel, q: np.ndarray, task: _Task, cfg: IkConfig, lam2: float, lo: np.ndarray,
-    hi: np.ndarray, pull: np.ndarray | None, gain: float, dt_s: float, v_scale: float,
-    dq_prev: np.ndarray | None,
-) -> tuple[np.ndarray, bool]:
-    """The per-tick step: desired DLS step, then velocity, acceleration and limit bounds.
-
-    Velocity and acceleration bounds scale the step uniformly (the first keeps the
-    Cartesian direction, the second blends from the previous step), so redundancy is
-    never re-chosen under a bound, which would chatter. Only the position margins,
-    with the velocity damper, freeze joints and re-solve with the others.
-    """
-    lim = arm.limits
-    vmax = max(v_scale, 0.0) * lim.v_max * dt_s
-    prev = None if dq_prev is None else dq_prev * dt_s
-    dq = _dls(task.jac, gain * task.err, lam2, pull)
-    limited = False
-    ratio = float((np.abs(dq) / np.maximum(vmax, 1e-15)).max())
-    if ratio > 1.0:
-        dq /= ratio
-        limited = True
-    if prev is not None:
-        change = dq - prev
-        dv = cfg.a_ref * dt_s * dt_s
-        worst = float(np.abs(change).max())
-        if worst > dv:
-            dq = prev + change * (dv / worst)
-            limited = True
-    # Velocity damper: the reference decelerates into the margin at a_brake, so the
-    # jerk-limited trajectory that follows it can stop before the hard limit.
-    hi = np.minimum(hi, np.minimum(vmax, np.sqrt(2.0 * cfg.a_brake * hi) * dt_s))
-    lo = np.maximum(lo, -np.minimum(vmax, np.sqrt(2.0 * cfg.a_brake * -lo) * dt_s))
-    if (dq > hi).any() or (dq < lo).any():
-        # keep what the step achieves in task space with the joints that are free
-        bounded = _Task(task.jac @ dq, task.jac, task.pos_err, task.rot_err, task.manip)
-        dq, _ = _bounded_step(q, bounded, lam2, lo, hi, None)
-        limited = True
-    return dq, limited
+    dq = np.empty(task.jac.shape[1])
+    err = task.err if gain == 1.0 else gain * task.err
+    hit = kernels.bounded_step(task.jac, err, lam2, lo, hi, dq)
+    return dq, hit
 
 
 def ik_step(
@@ -262,20 +197,28 @@ def ik_step(
     """
     lim = arm.limits
     task = _task(arm, q, target, cfg)
-    lo = lim.q_min + cfg.limit_margin - q
-    hi = lim.q_max - cfg.limit_margin - q
-    lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)  # never push further out if already out
-    post = (lim.q_min + lim.q_max) / 2 if posture is None else posture
-    rate = cfg.posture_rate * dt_s if dt_s is not None else 0.0
-    pull = rate * (post - q) if rate > 0.0 else None
     lam2 = _damping(task.manip, cfg)
     if dt_s is None:
-        dq, limited = _bounded_step(q, task, lam2, lo, hi, None, gain)
+        lo = np.minimum(lim.q_min + cfg.limit_margin - q, 0.0)  # never push further out
+        hi = np.maximum(lim.q_max - cfg.limit_margin - q, 0.0)  # if already out
+        dq, limited = _bounded_step(task, lam2, lo, hi, gain)
+        q_new = arm.clip(q + dq)
+        remaining = task.err - task.jac @ (q_new - q)
     else:
-        dq, limited = _streaming_step(arm, q, task, cfg, lam2, lo, hi, pull, gain, dt_s,
-                                      v_scale, dq_prev)
-    q_new = arm.clip(q + dq)
-    remaining = task.err - task.jac @ (q_new - q)
+        # Streaming: the step, velocity and acceleration bounds scale it uniformly (the
+        # first keeps the Cartesian direction, the second blends from the previous step),
+        # so redundancy is never re-chosen under a bound, which would chatter. Only the
+        # position margins, with the velocity damper (the reference decelerates into the
+        # margin at a_brake, so the jerk-limited trajectory that follows it can stop
+        # before the hard limit), freeze joints and re-solve with the others.
+        post = lim.q_mid if posture is None else np.asarray(posture, dtype=float)
+        vmax = max(v_scale, 0.0) * dt_s * lim.v_max
+        prev = _NO_PREV if dq_prev is None else dq_prev * dt_s
+        q_new, remaining = np.empty(len(q)), np.empty(len(task.err))
+        limited = kernels.streaming_step(
+            task.jac, task.err, gain, lam2, q, lim.q_min, lim.q_max, cfg.limit_margin, post,
+            cfg.posture_rate * dt_s, vmax, prev, dq_prev is not None, cfg.a_ref * dt_s * dt_s,
+            cfg.a_brake, dt_s, q_new, remaining)
     r_pos, r_rot = remaining[:3], remaining[3:]
     pos_err = math.sqrt(r_pos @ r_pos) / cfg.pos_weight
     rot_err = math.sqrt(r_rot @ r_rot) / cfg.rot_weight if cfg.rot_weight > 0 else 0.0
@@ -317,7 +260,7 @@ def _iterate(
         hi = lim.q_max - cfg.limit_margin - q
         # Levenberg-Marquardt damping (Sugihara 2011): large far away, ~0 at the solution.
         lam2 = cfg.damping_min**2 + cfg.lm_damping * float(task.err @ task.err)
-        dq, _ = _bounded_step(q, task, lam2, lo, hi, None)
+        dq, _ = _bounded_step(task, lam2, lo, hi)
         big = float(np.max(np.abs(dq)))
         if big > cfg.max_step:
             dq *= cfg.max_step / big

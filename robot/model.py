@@ -36,6 +36,11 @@ class Limits:
     v_max: np.ndarray  # [rad/s]
     effort: np.ndarray  # [N m]
 
+    @property
+    def q_mid(self) -> np.ndarray:
+        """The middle of each joint's range [rad]."""
+        return (self.q_min + self.q_max) / 2
+
 
 class ArmModel:
     """Pinocchio model of the arm, with the fingers locked for IK.

@@ -125,3 +125,39 @@ def test_singular_configuration_is_damped_not_exploded(arm):
 def test_bad_targets_raise_a_clear_error(p, quat, why):
     with pytest.raises(InvalidTarget, match=why):
         pose_from(p, quat)
+
+
+def test_compiled_solves_agree_with_lapack():
+    """The IK kernels' 6x6 Cholesky against numpy's LAPACK: manipulability sqrt(det(J J^T))
+    (0 for a rank-deficient J), the damped least-squares step, and the bounded step's fixed
+    point: every joint inside its bounds, the frozen ones at a bound, and the free ones the
+    damped least-squares solution of the error the frozen ones leave."""
+    from robot import ik_kernels as k
+
+    rng = np.random.default_rng(5)
+    lam2 = 1e-3
+    for trial in range(200):
+        m = 6 if trial % 2 else 3
+        J = rng.normal(size=(m, 7))
+        if trial % 10 == 0:
+            J[1] = J[0]  # rank-deficient
+        expected = np.sqrt(max(np.linalg.det(J @ J.T), 0.0))
+        assert k.manipulability(J) == pytest.approx(expected, rel=1e-9, abs=1e-6)
+        e = rng.normal(size=m)
+        wide = np.full(7, 1e9)
+        dq = np.empty(7)
+        assert not k.bounded_step(J, e, lam2, -wide, wide, dq)
+        np.testing.assert_allclose(dq, J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(m), e),
+                                   rtol=1e-9, atol=1e-12)
+        lo, hi = -rng.uniform(0.0, 0.3, 7), rng.uniform(0.0, 0.3, 7)
+        hit = k.bounded_step(J, 3 * e, lam2, lo, hi, dq)
+        assert np.all(dq >= lo) and np.all(dq <= hi)
+        frozen = (dq == lo) | (dq == hi)
+        assert hit or not frozen.any()
+        f = ~frozen
+        if f.any():
+            Jf = J[:, f]
+            rest = 3 * e - J[:, frozen] @ dq[frozen]
+            free_dq = Jf.T @ np.linalg.solve(Jf @ Jf.T + lam2 * np.eye(m), rest)
+            inside = (free_dq > lo[f]) & (free_dq < hi[f])
+            np.testing.assert_allclose(dq[f][inside], free_dq[inside], rtol=1e-8, atol=1e-10)
