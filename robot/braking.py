@@ -3,6 +3,10 @@
 Used by the trajectory's safety filter: a state is safe when this stop
 position lies inside the position limits; braking from a safe state stays
 safe, so by induction the commanded positions never leave the limits.
+Compiled (numba): the control tick checks its 8 axes every period, where each numpy
+call on a small array, or each Python float operation, costs more than the arithmetic.
+A kernel here calls only kernels of this file (numba re-validates a cached kernel
+against its own file only).
 """
 
 from __future__ import annotations
@@ -10,8 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True, nogil=True)
 def rest_position(p: float, v: float, a: float, a_max: float, j_max: float) -> float:
     """Rest position of one axis under time-optimal braking.
 
@@ -50,13 +56,16 @@ def rest_position(p: float, v: float, a: float, a_max: float, j_max: float) -> f
     return p + sign * (d1 + d2 + d3)
 
 
-def stop_position(
-    p: np.ndarray, v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np.ndarray
-) -> np.ndarray:
-    """`rest_position` of each axis (arrays of equal length)."""
-    return np.array([rest_position(*x) for x in zip(p, v, a, a_max, j_max)], dtype=float)
+@njit(cache=True, nogil=True)
+def stop_position(p, v, a, a_max, j_max):
+    """`rest_position` of each axis (float arrays of equal length)."""
+    out = np.empty(p.shape[0])
+    for i in range(p.shape[0]):
+        out[i] = rest_position(p[i], v[i], a[i], a_max[i], j_max[i])
+    return out
 
 
+@njit(cache=True, nogil=True)
 def rest_reach(v: float, a: float, a_max: float, j_max: float) -> float:
     """An upper bound on |rest_position - p| that costs a few float operations.
 
@@ -69,19 +78,22 @@ def rest_reach(v: float, a: float, a_max: float, j_max: float) -> float:
     return vm * ((abs(a) + 2.0 * a_max) / j_max + vm / a_max)
 
 
-def unsafe_axes(p: list[float], v: list[float], a: list[float], a_max: list[float],
-                j_max: list[float], lo: list[float], hi: list[float]) -> list[int]:
-    """Indices of the axes whose `rest_position` lies outside [lo, hi].
+@njit(cache=True, nogil=True)
+def unsafe_axes(p, v, a, a_max, j_max, lo, hi, unsafe):
+    """Flag in `unsafe` (bool array) the axes whose `rest_position` lies outside [lo, hi]
+    and return how many there are (all float arrays of equal length).
 
     An axis whose `rest_reach` keeps it inside needs no exact braking profile (most
     axes on most ticks: an arm seldom moves near its limits).
     """
-    out = []
-    for i, (pi, vi, ai, A, J) in enumerate(zip(p, v, a, a_max, j_max)):
-        reach = rest_reach(vi, ai, A, J)
-        if lo[i] <= pi - reach and pi + reach <= hi[i]:
+    count = 0
+    for i in range(p.shape[0]):
+        unsafe[i] = False
+        reach = rest_reach(v[i], a[i], a_max[i], j_max[i])
+        if lo[i] <= p[i] - reach and p[i] + reach <= hi[i]:
             continue
-        rest = rest_position(pi, vi, ai, A, J)
+        rest = rest_position(p[i], v[i], a[i], a_max[i], j_max[i])
         if rest > hi[i] or rest < lo[i]:
-            out.append(i)
-    return out
+            unsafe[i] = True
+            count += 1
+    return count

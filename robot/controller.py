@@ -22,6 +22,7 @@ from robot.errors import InvalidTarget
 from robot.ik import IkConfig, IkStatus, check_pose, ik_step, pose_from, solve_ik_far
 from robot.model import ArmModel
 from robot.safety import SafetyConfig, Status
+from robot.tick_kernels import next_reference
 from robot.trajectory import JointTrajectory, TrajectoryLimits
 
 
@@ -100,6 +101,8 @@ class Controller:
         self._target_turn = np.zeros(3)  # log3 of the rotation from _target_from to target
         # the 8-DoF reference handed to Ruckig each tick (7 joints + gripper), reused
         self._ref8 = np.zeros((3, 8))
+        m = cfg.ik.limit_margin + 1e-4  # a reference this close to a bound is "at" it
+        self._bound_band = (arm.limits.q_min + m, arm.limits.q_max - m)
 
     # -- inputs ----------------------------------------------------------------------------
     def set_target(self, p_world, quat_xyzw, stamp_ns: int) -> None:
@@ -238,31 +241,28 @@ class Controller:
             status = Status.HALT_FOR_SINGULARITY  # moving deeper into it: keep q_ref
             self._set_ref(self.q_ref)
         else:
-            self._set_ref(res.q)
+            at_bound = self._set_ref(res.q)
             if res.status is IkStatus.UNREACHABLE and status is Status.OK:
                 status = Status.UNREACHABLE
             elif sing_scale < 1.0 and status is Status.OK:
                 status = Status.DECELERATE_FOR_SINGULARITY
-            elif status is Status.OK and self._at_joint_bound():
+            elif status is Status.OK and at_bound:
                 status = Status.JOINT_BOUND
         self._manip_prev = res.manipulability
         return status
 
-    def _set_ref(self, q_new: np.ndarray) -> None:
+    def _set_ref(self, q_new: np.ndarray) -> bool:
+        """Step the joint reference to q_new; returns whether it is at a joint bound."""
         dt = self.config.dt_s
-        dq_new = (q_new - self.q_ref) / dt
-        dd = (dq_new - self.dq_ref) / dt
         tau = self.config.ff_accel_tau_s
         # the acceleration feed-forward is low-passed: a noisy 30 Hz stream makes the
         # reference's velocity step at every sample, and fed raw to Ruckig those steps
-        # ring (TCP jitter 5x the target noise; 2x with 60 ms)
-        self.ddq_ref = dd if tau <= 0 else self.ddq_ref + dt / (tau + dt) * (dd - self.ddq_ref)
-        # a joint whose reference stopped (held at a bound) must not ask Ruckig for a
-        # state "at rest but accelerating": Ruckig has no profile for it
-        self.ddq_ref[np.abs(dq_new) < 1e-9] = 0.0
-        self.dq_ref, self.q_ref = dq_new, q_new
-
-    def _at_joint_bound(self) -> bool:
-        lim, m = self.arm.limits, self.config.ik.limit_margin + 1e-4
-        return bool(np.any(self.q_ref <= lim.q_min + m) or np.any(self.q_ref >= lim.q_max - m))
-
+        # ring (TCP jitter 5x the target noise; 2x with 60 ms). A joint whose reference
+        # stopped (held at a bound) must not ask Ruckig for a state "at rest but
+        # accelerating": Ruckig has no profile for it.
+        dq_new, ddq_new = np.empty(len(q_new)), np.empty(len(q_new))
+        at_bound = next_reference(q_new, self.q_ref, self.dq_ref, self.ddq_ref, dt,
+                                  1.0 if tau <= 0 else dt / (tau + dt), *self._bound_band,
+                                  dq_new, ddq_new)
+        self.q_ref, self.dq_ref, self.ddq_ref = q_new, dq_new, ddq_new
+        return at_bound

@@ -46,6 +46,7 @@ from ruckig import (
 
 from robot.braking import unsafe_axes
 from robot.errors import TrajectoryError
+from robot.tick_kernels import follow_reference
 
 FOLLOW_GAIN = 5.0  # [1/s] velocity follower: position error -> velocity correction
 RESULT_NAMES = {int(v): k for k, v in Result.__members__.items()}
@@ -120,11 +121,14 @@ class JointTrajectory:
         self._follow = follow
         self._follow_interface = [ControlInterface.Velocity if f else ControlInterface.Position
                                   for f in follow]
-        if limits.p_min is not None:  # plain floats for the per-tick braking check
-            self._brake_limits = (limits.a_max.tolist(), limits.j_max.tolist(),
-                                  (limits.p_min + self.LIMIT_BUFFER).tolist(),
-                                  (limits.p_max - self.LIMIT_BUFFER).tolist())
+        if limits.p_min is not None:  # for the per-tick braking check
+            self._brake_limits = (limits.a_max, limits.j_max, limits.p_min + self.LIMIT_BUFFER,
+                                  limits.p_max - self.LIMIT_BUFFER)
+        # 0.98: keep Ruckig's own validity check (v + a^2 / 2j <= v_max) satisfied
         self._v_cap = 0.98 * limits.v_max
+        self._zeros = np.zeros(self.dofs)
+        self._v_buf, self._a_buf = np.empty(self.dofs), np.empty(self.dofs)  # reused
+        self._unsafe = np.zeros(self.dofs, bool)
         self.filter_interventions = 0  # ticks on which the safety filter made a DoF brake
         self.feedforward_fallbacks = 0  # ticks followed without the acceleration feed-forward
         self.reset(q0)
@@ -193,21 +197,15 @@ class JointTrajectory:
                 inp.synchronization = Synchronization.Time
                 inp.per_dof_control_interface = self._position_interface
             else:
-                follow = self._follow
-                v_ref = np.asarray(target_velocity, dtype=float)
-                error = np.asarray(target, dtype=float) - np.array(inp.current_position)
-                # the correction never asks for more speed than can be braked away within
-                # the error (half the acceleration limit, the rest is the reference's)
-                corr = np.sign(error) * np.minimum(self.follow_gain * np.abs(error),
-                                                   np.sqrt(lim.a_max * np.abs(error)))
-                v = np.where(follow, v_ref + corr, v_ref)
-                # 0.98: keep Ruckig's own validity check (v + a^2 / 2j <= v_max) satisfied.
-                v = np.minimum(np.maximum(v, -self._v_cap), self._v_cap)
-                acc = np.zeros(self.dofs) if target_acceleration is None else target_acceleration
-                a_ok = np.minimum(lim.a_max, np.sqrt(2 * lim.j_max * (self._v_cap - np.abs(v))))
-                acc = np.where(follow, 0.0, np.minimum(np.maximum(acc, -a_ok), a_ok))
+                acc = self._zeros if target_acceleration is None else target_acceleration
+                v, a = self._v_buf, self._a_buf
+                follow_reference(np.asarray(target, dtype=float),
+                                 np.asarray(target_velocity, dtype=float),
+                                 np.asarray(acc, dtype=float), np.array(inp.current_position),
+                                 self._follow, self.follow_gain, lim.a_max, lim.j_max,
+                                 self._v_cap, v, a)
                 inp.target_velocity = v.tolist()
-                inp.target_acceleration = acc.tolist()
+                inp.target_acceleration = a.tolist()
                 inp.synchronization = Synchronization.No
                 inp.per_dof_control_interface = self._follow_interface
         try:
@@ -234,25 +232,21 @@ class JointTrajectory:
         code = int(result)
         if code < 0:
             raise TrajectoryError(code, RESULT_NAMES.get(code, "unknown"), f"target={target}")
+        out = self._out
+        pos, vel, acc = np.array(out.new_position), np.array(out.new_velocity), \
+            np.array(out.new_acceleration)
         if self.limits.p_min is not None and not self.stopping:
-            code = self._filter(code)
-        self._out.pass_to_input(inp)
-        return TrajectoryState(
-            np.array(self._out.new_position),
-            np.array(self._out.new_velocity),
-            np.array(self._out.new_acceleration),
-            code == int(Result.Finished),
-        )
+            unsafe = self._unsafe
+            if unsafe_axes(pos, vel, acc, *self._brake_limits, unsafe):
+                code = self._brake(unsafe)
+                pos, vel, acc = np.array(out.new_position), np.array(out.new_velocity), \
+                    np.array(out.new_acceleration)
+        out.pass_to_input(inp)
+        return TrajectoryState(pos, vel, acc, code == int(Result.Finished))
 
-    def _filter(self, code: int) -> int:
+    def _brake(self, unsafe: np.ndarray) -> int:
         """Redo this tick with braking on every DoF that could not stop inside its limits."""
         out = self._out
-        axes = unsafe_axes(out.new_position, out.new_velocity, out.new_acceleration,
-                           *self._brake_limits)
-        if not axes:
-            return code
-        unsafe = np.zeros(self.dofs, bool)
-        unsafe[axes] = True
         self.filter_interventions += 1
         inp = self._inp
         saved = (inp.target_velocity, inp.target_acceleration, inp.synchronization)

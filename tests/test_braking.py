@@ -43,7 +43,7 @@ def test_the_cheap_reach_bounds_the_travel_of_ruckigs_braking():
 
 
 def test_the_per_tick_check_flags_exactly_the_axes_whose_braking_leaves_the_limits():
-    """unsafe_axes (plain floats, used every tick) agrees with Ruckig's braking: an axis is
+    """unsafe_axes (used every tick) agrees with Ruckig's braking: an axis is
     flagged iff its rest position is past a limit."""
     rng = np.random.default_rng(1)
     for _ in range(300):
@@ -54,6 +54,8 @@ def test_the_per_tick_check_flags_exactly_the_axes_whose_braking_leaves_the_limi
         lo, hi = rng.uniform(-0.5, 0.0, n), rng.uniform(0.0, 0.5, n)
         expected = np.nonzero((rest > hi + 1e-9) | (rest < lo - 1e-9))[0].tolist()
         borderline = np.nonzero((np.abs(rest - hi) < 1e-9) | (np.abs(rest - lo) < 1e-9))[0]
-        got = unsafe_axes([0.0] * n, v.tolist(), a.tolist(), A.tolist(), J.tolist(),
-                          lo.tolist(), hi.tolist())
+        unsafe = np.zeros(n, bool)
+        count = unsafe_axes(np.zeros(n), v, a, A, J, lo, hi, unsafe)
+        got = np.flatnonzero(unsafe).tolist()
+        assert count == len(got)
         assert [i for i in got if i not in borderline] == expected
