@@ -59,10 +59,13 @@ def _models(args: argparse.Namespace) -> int:
     done = warm(names, jobs=args.jobs or os.cpu_count() or 1)
     for name, kind in done.items():
         print(f"{name}: {kind} ({model_file(name)})")
-    from perception.compiled import compile_kernels
+    from perception.compiled import compile_kernels as perception_kernels
+    from robot.compiled import compile_kernels as robot_kernels
 
-    print("perception kernels (numba): compiling or loading them ...", flush=True)
-    print(f"perception kernels: ready in {compile_kernels():.1f} s (cached in perception/__pycache__)")
+    print("numba kernels: compiling or loading them ...", flush=True)
+    print(f"perception kernels: ready in {perception_kernels():.1f} s "
+          "(cached in perception/__pycache__)")
+    print(f"control kernels: ready in {robot_kernels():.1f} s (cached in robot/__pycache__)")
     return 0
 
 

@@ -18,6 +18,21 @@ def _axis_distance_brute(p, pts, n=20000):
     return float(np.min(np.linalg.norm(samples - p, axis=1)))
 
 
+def test_polyline_distance_matches_dense_sampling():
+    """One point or several, random polylines with a zero-length segment among them."""
+    from bridge.geometry import polyline_distance
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        pts = rng.uniform(-1, 1, (6, 3))
+        pts[3] = pts[2]  # a segment of zero length
+        p = rng.uniform(-1.5, 1.5, (int(rng.integers(1, 4)), 3))
+        truth = min(_axis_distance_brute(x, pts) for x in p)
+        assert polyline_distance(p, pts) == pytest.approx(truth, abs=2e-4)
+        assert polyline_distance(p[0], pts) == pytest.approx(_axis_distance_brute(p[0], pts),
+                                                             abs=2e-4)
+
+
 def _monitor(arm, **cfg):
     return ProximityMonitor(arm, ProximityConfig(**cfg))
 
