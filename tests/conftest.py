@@ -15,12 +15,11 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 os.environ.setdefault("GESTUREARM_CACHE", str(ROOT / ".pytest_cache" / "gesturearm"))
 
 
-# seconds each group took in `pytest -n 2 --dist loadgroup --durations=0` (2 cores, shared
-# data present, session 9); groups not named here are short
-LONG_GROUPS = {"test_assembly_scenario": 163, "test_assembly_policies": 140,
-               "test_gestures": 126, "test_teleop_e2e": 117, "stress-1234": 100,
-               "stress-1235": 100, "stress-1236": 100, "stress-1237": 100,
-               "test_gesture_folder": 44, "test_posture": 44}
+# seconds each group took in `pytest -n 2 --dist loadgroup --durations=0` (2 cores, fresh
+# clone of 95df58a, the shared-data tests from session 9); groups not named here are short
+LONG_GROUPS = {"test_assembly_scenario": 125, "test_gestures": 110, "test_teleop_e2e": 100,
+               "test_assembly_policies": 93, "test_gesture_folder": 44, "test_posture": 40,
+               "stress-1234": 39, "stress-1235": 39, "stress-1236": 39, "stress-1237": 39}
 
 
 def _group(item) -> str:
