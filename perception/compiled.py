@@ -16,13 +16,15 @@ import time
 
 
 def compile_kernels() -> float:
-    """Track one rendered front-view frame, which calls every kernel with the argument
-    types of live use (a cache hit when compiled before). Returns the seconds it took.
+    """Track one rendered front-view frame and make the posture features of a crop, which
+    calls every kernel with the argument types of live use (a cache hit when compiled
+    before). Returns the seconds it took.
     """
     import numpy as np
 
     from perception.datasets import operator
     from perception.poses import sample_front
+    from perception.posture import shape_features
     from perception.scene import SceneConfig, SceneRenderer
     from perception.tracker import HandTracker
 
@@ -32,4 +34,5 @@ def compile_kernels() -> float:
     s = sample_front(rng, "224x171", op)
     frame = SceneRenderer(s.camera, SceneConfig()).render(op, s.pose, rng=rng).frame
     HandTracker().update(frame)
+    shape_features(np.pad(np.ones((12, 9), np.float32), 2))
     return time.perf_counter() - t0

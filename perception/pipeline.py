@@ -16,7 +16,7 @@ import numpy as np
 
 from bridge.messages import HandState
 from perception.frame import DepthFrame
-from perception.posture import PostureClassifier, hand_crop
+from perception.posture import PostureClassifier, hand_crop, hand_crop_mask
 from perception.tracker import Hand, HandTracker, TrackerConfig, apply_surface_bias
 
 SIDES = ("left", "right")
@@ -67,9 +67,12 @@ class Perception:
             if not hand.detected:
                 continue
             if self.posture is not None:
-                src = frame.amplitude if (self.posture.method == "sift_bow_svm"
-                                          and frame.amplitude is not None) else image
-                label, conf = self.posture.predict(hand_crop(src, *hand.pixels))
+                if self.posture.method == "shape_svm":
+                    label, conf = self.posture.predict_mask(hand_crop_mask(image.shape,
+                                                                           *hand.pixels))
+                else:
+                    src = frame.amplitude if frame.amplitude is not None else image
+                    label, conf = self.posture.predict(hand_crop(src, *hand.pixels))
                 hand.posture, hand.posture_confidence = self._debounce(hand.side, label, conf)
             apply_surface_bias(hand, hand.posture, self.tracker.config.palm_bias_m)
             hand.p_world = frame.to_world(hand.p_camera)

@@ -31,8 +31,9 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 from perception.errors import PerceptionError
+from perception.posture_kernels import orientation_histograms
 
-MODEL_FORMAT = 1
+MODEL_FORMAT = 2  # 2: orientation histograms in float64 (bins at exact edges may differ)
 CLASSES = ("fist", "palm")
 METHODS = ("sift_bow_svm", "shape_svm")
 
@@ -81,31 +82,18 @@ def _square(a: np.ndarray, n: int) -> np.ndarray:
     return cv2.resize(out, (n, n), interpolation=cv2.INTER_AREA)
 
 
-def _edge_orientations(img: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where a float32 image's Sobel gradient is non-zero: that mask, the gradient's
-    magnitude there and its orientation as a fraction of pi, in [0, 1) (unsigned). The
-    pixels left out would count with weight 0 in any orientation histogram.
-    """
-    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0)
-    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1)
-    mag = np.hypot(gx, gy)
-    edge = mag > 0
-    return edge, mag[edge], (np.arctan2(gy[edge], gx[edge]) % np.pi) / np.pi
-
-
 def mask_hog(mask: np.ndarray, n: int = 32, cell: int = 8, bins: int = 9) -> np.ndarray:
     """Gradient-orientation histograms (HOG-like, 4x4 cells) of a hand mask, L2-normalised."""
-    edge, mag, frac = _edge_orientations(_square(mask.astype(np.float32), n))
-    ang = np.minimum((frac * bins).astype(int), bins - 1)
-    k = n // cell
-    cell_id = (np.arange(n)[:, None] // cell) * k + (np.arange(n)[None, :] // cell)
-    h = np.bincount(cell_id[edge] * bins + ang, weights=mag, minlength=k * k * bins)
+    h = orientation_histograms(_square(mask.astype(np.float32), n), cell, bins)
     return h / (np.linalg.norm(h) + 1e-9)
 
 
 def shape_features(crop: np.ndarray) -> np.ndarray:
     """The `shape_svm` feature vector of one crop (fixed length): silhouette + mask HOG."""
-    mask = hand_mask(crop)
+    return _mask_features(hand_mask(crop))
+
+
+def _mask_features(mask: np.ndarray) -> np.ndarray:
     return np.concatenate([_silhouette(mask), mask_hog(mask)])
 
 
@@ -150,8 +138,7 @@ def _silhouette(hand: np.ndarray) -> np.ndarray:
     hu = cv2.HuMoments(mu).ravel()[:3]
     hu = -np.sign(hu) * np.log10(np.abs(hu) + 1e-12)
     occ = cv2.resize(m[y:y + h, x:x + w].astype(np.float32), (8, 8), interpolation=cv2.INTER_AREA)
-    _, mag, frac = _edge_orientations(m.astype(np.float32))
-    hog = np.bincount(np.minimum((frac * 16).astype(int), 15), weights=mag, minlength=16)
+    hog = orientation_histograms(m.astype(np.float32), max(m.shape), 16)
     hog = hog / max(hog.sum(), 1e-9)
     head = np.array([solidity, extent, elong, perim / scale, *depths, *hu, float(len(depths))])
     return np.concatenate([head, occ.ravel(), hog])
@@ -229,29 +216,48 @@ class PostureClassifier:
                          train_s=round(time.time() - t0, 2))
         return self
 
-    def _margin(self, x: np.ndarray) -> np.ndarray:
-        """SVM decision values; for shape_svm evaluated in numpy (sklearn costs ~0.3 ms a call)."""
-        if self.method == "shape_svm" and self._fast is None:
+    def _svm_numbers(self) -> tuple:
+        """shape_svm's scaler and RBF SVM as arrays (evaluated without sklearn, which costs
+        ~0.3 ms a call): mean, scale, support vectors, their |sv|^2, dual coefficients,
+        intercept, gamma.
+        """
+        if self._fast is None:
             scaler, svc = self._model[0], self._model[-1]
-            gamma = svc._gamma
-            self._fast = (scaler.mean_, scaler.scale_, svc.support_vectors_, svc.dual_coef_[0],
-                          svc.intercept_[0], gamma, np.einsum("ij,ij->i", svc.support_vectors_,
-                                                              svc.support_vectors_))
-        if self._fast is not None:
-            mean, scale, sv, coef, b, gamma, sv2 = self._fast
-            z = (x - mean) / scale
-            d2 = sv2[None, :] - 2 * z @ sv.T + np.einsum("ij,ij->i", z, z)[:, None]
-            return np.exp(-gamma * np.maximum(d2, 0)) @ coef + b
-        return self._model.decision_function(x)
+            sv = np.ascontiguousarray(svc.support_vectors_)
+            self._fast = (scaler.mean_, scaler.scale_, sv, np.einsum("ij,ij->i", sv, sv),
+                          np.ascontiguousarray(svc.dual_coef_[0]), float(svc.intercept_[0]),
+                          float(svc._gamma))
+        return self._fast
+
+    def _margin(self, x: np.ndarray) -> np.ndarray:
+        """SVM decision values of feature rows x."""
+        if self.method != "shape_svm":
+            return self._model.decision_function(x)
+        mean, scale, sv, sv2, coef, b, gamma = self._svm_numbers()
+        z = (x - mean) / scale
+        d2 = sv2[None, :] - 2 * z @ sv.T + np.einsum("ij,ij->i", z, z)[:, None]
+        return np.exp(-gamma * np.maximum(d2, 0)) @ coef + b
 
     def predict(self, crop: np.ndarray) -> tuple[str, float]:
         """(label, confidence in [0.5, 1]) for one crop."""
         if self._model is None:
             raise PerceptionError("the posture classifier is not trained; fit or load a model")
-        x = self.features([crop])
-        margin = float(self._margin(x)[0])
-        label = CLASSES[int(margin > 0)]
-        return label, float(1.0 / (1.0 + np.exp(-2.0 * abs(margin))))
+        return self._label(self._margin(self.features([crop])))
+
+    def predict_mask(self, mask: np.ndarray) -> tuple[str, float]:
+        """`predict` for shape_svm from the hand's mask itself (what `hand_mask` finds in a
+        crop whose background is 0): the tracker knows its hands' pixels, so no crop of
+        the depth image is made and thresholded (~0.2 ms a hand).
+        """
+        if self.method != "shape_svm":
+            raise PerceptionError(f"predict_mask needs a shape_svm model, this one is {self.method}")
+        if self._model is None:
+            raise PerceptionError("the posture classifier is not trained; fit or load a model")
+        return self._label(self._margin(_mask_features(mask)[None, :]))
+
+    def _label(self, margins: np.ndarray) -> tuple[str, float]:
+        margin = float(margins[0])
+        return CLASSES[int(margin > 0)], float(1.0 / (1.0 + np.exp(-2.0 * abs(margin))))
 
     def predict_many(self, crops: list[np.ndarray]) -> list[str]:
         """Labels of several crops."""
@@ -297,8 +303,23 @@ def hand_crop(image: np.ndarray, rows: np.ndarray, cols: np.ndarray, pad: int = 
     """The hand's bounding box of `image` with everything but the hand's pixels set to 0."""
     if len(rows) == 0:
         return np.zeros((1, 1), np.float32)
-    r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, image.shape[0])
-    c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad + 1, image.shape[1])
+    r0, r1, c0, c1 = _box(image.shape, rows, cols, pad)
     out = np.zeros((r1 - r0, c1 - c0), np.float32)
     out[rows - r0, cols - c0] = image[rows, cols]
     return out
+
+
+def hand_crop_mask(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray,
+                   pad: int = 2) -> np.ndarray:
+    """The hand's pixels in the box `hand_crop` cuts from an image of this shape (bool)."""
+    if len(rows) == 0:
+        return np.zeros((1, 1), bool)
+    r0, r1, c0, c1 = _box(shape, rows, cols, pad)
+    out = np.zeros((r1 - r0, c1 - c0), bool)
+    out[rows - r0, cols - c0] = True
+    return out
+
+
+def _box(shape, rows, cols, pad):
+    return (max(rows.min() - pad, 0), min(rows.max() + pad + 1, shape[0]),
+            max(cols.min() - pad, 0), min(cols.max() + pad + 1, shape[1]))

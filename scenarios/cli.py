@@ -113,7 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
         "(minutes) and cache them. This loads them, training the missing ones now, in "
         "parallel; processes that need a model being trained wait for it. --retrain makes "
         "them afresh (`--retrain --into perception/models` remakes the shipped ones). Then "
-        "it compiles the tracker's numba kernels (~30 s once; cached beside the code).",
+        "it compiles the tracker's and the control tick's numba kernels (~40 s once; cached "
+        "beside the code).",
     )
     models.add_argument("--retrain", action="store_true",
                         help="train afresh, ignoring the cached and the shipped models")

@@ -90,3 +90,69 @@ def test_export_train_and_eval_posture_commands_on_a_folder(tmp_path):
     assert res["per_class"]["palm"] >= 0.85 and res["per_class"]["fist"] >= 0.85
     r = run("train", "posture", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and "nowhere" in r.stderr
+
+
+def test_orientation_histograms_match_opencv_sobel_and_numpy():
+    """The compiled histograms against OpenCV's Sobel (reflected borders) and numpy's
+    arctan2 and bincount, on binary masks and grey images of odd sizes and cells."""
+    import cv2
+
+    from perception.posture_kernels import orientation_histograms
+
+    rng = np.random.default_rng(0)
+    for t in range(200):
+        h, w = (int(v) for v in rng.integers(2, 70, 2))
+        img = rng.random((h, w)).astype(np.float32)
+        if t % 2:
+            img = (img > 0.5).astype(np.float32)
+        cell, bins = int(rng.integers(2, 20)), int(rng.integers(4, 17))
+        gx = cv2.Sobel(img.astype(np.float64), cv2.CV_64F, 1, 0)
+        gy = cv2.Sobel(img.astype(np.float64), cv2.CV_64F, 0, 1)
+        mag = np.hypot(gx, gy)
+        e = mag > 0
+        b = np.minimum(((np.arctan2(gy[e], gx[e]) % np.pi) / np.pi * bins).astype(int), bins - 1)
+        kc, kr = -(-w // cell), -(-h // cell)
+        block = (np.arange(h)[:, None] // cell) * kc + np.arange(w)[None, :] // cell
+        expected = np.bincount(block[e] * bins + b, weights=mag[e], minlength=kr * kc * bins)
+        np.testing.assert_allclose(orientation_histograms(img, cell, bins), expected, atol=1e-9)
+
+
+def test_the_mask_the_pipeline_classifies_is_the_one_a_depth_crop_gives():
+    """The pipeline classifies a hand from its pixels (`hand_crop_mask`, `predict_mask`);
+    that must be the mask `predict` finds in the hand's depth crop (`hand_crop`, zero
+    background), the crops the models are trained on."""
+    from perception.datasets import operator
+    from perception.poses import sample_front
+    from perception.posture import hand_crop, hand_crop_mask, hand_mask
+    from perception.scene import SceneConfig, SceneRenderer
+    from perception.tracker import HandTracker
+
+    rng = np.random.default_rng(4)
+    tracker, n = HandTracker(), 0
+    for k in range(12):
+        op = operator(20 + k)
+        s = sample_front(rng, "224x171", op)
+        frame = SceneRenderer(s.camera, SceneConfig()).render(op, s.pose, rng=rng).frame
+        tracker.reset()
+        for hand in tracker.update(frame).hands.values():
+            if hand.detected:
+                n += 1
+                expected = hand_mask(hand_crop(frame.depth, *hand.pixels))
+                np.testing.assert_array_equal(hand_crop_mask(frame.depth.shape, *hand.pixels),
+                                              expected)
+    assert n >= 12
+
+
+def test_the_svm_without_sklearn_gives_sklearns_decision_values(posture_model):
+    """shape_svm evaluates its scaler + RBF SVM in numpy (sklearn's call costs ~0.3 ms),
+    for the crops of `predict` and the masks of `predict_mask`: sklearn's own values."""
+    from perception.posture import hand_mask
+
+    crops = [c.depth for c in tracked_crops([7], 6, "224x171", seed=3)]
+    X = posture_model.features(crops)
+    expected = posture_model._model.decision_function(X)
+    np.testing.assert_allclose(posture_model._margin(X), expected, rtol=1e-9, atol=1e-9)
+    for crop, e in zip(crops, expected):
+        label, conf = posture_model.predict_mask(hand_mask(crop))
+        assert label == ("palm" if e > 0 else "fist")
+        assert conf == pytest.approx(1 / (1 + np.exp(-2 * abs(e))), rel=1e-9)
