@@ -19,6 +19,7 @@ Per frame (`HandTracker.update`):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -206,7 +207,8 @@ class HandTracker:
         mid_rows = body2d.copy()  # the middle third of the body's image rows: the torso
         mid_rows[: r0 + (r1 - r0) // 3] = False
         mid_rows[r1 - (r1 - r0) // 3 + 1:] = False
-        lat_mid = float(np.median(lat_grid[mid_rows if np.any(mid_rows) else body2d]))
+        lat_mid = float(ik.masked_median(lat_grid.ravel(), (mid_rows if np.any(mid_rows)
+                                                              else body2d).ravel()))
         band = body2d & (np.abs(lat_grid - lat_mid) < cfg.head_band_m)
         if not np.any(band):
             band = body2d
@@ -305,7 +307,8 @@ class HandTracker:
         # nearest point. Also blobs cut off from the body entirely.
         torso_sel = body & (np.abs(lat - lat_mid) < 0.12) & (h_nodes < top - 0.30) \
             & (h_nodes > top - 0.65)
-        torso_depth = float(np.median(graph.points[torso_sel if np.any(torso_sel) else body, 2]))
+        torso_depth = float(ik.masked_median(graph.points[:, 2],
+                                             torso_sel if np.any(torso_sel) else body))
         near_nodes = (graph.points[:, 2] < torso_depth - cfg.near_margin_m) & keep
         near_nodes &= np.linalg.norm(graph.points - head_p, axis=1) < 1.1
         if np.any(near_nodes):
@@ -372,17 +375,23 @@ class HandTracker:
         return self._lat
 
     def _compute_lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
+        # plain floats: numpy's norm and cross on 3-vectors cost ~10 us each
         cfg = self.config
+        ux, uy, uz = up.tolist()
         if cfg.facing_world is not None and frame.frame_id != "camera":
-            facing = frame.T_world_camera[:3, :3].T @ np.asarray(cfg.facing_world, dtype=float)
+            fx, fy, fz = (frame.T_world_camera[:3, :3].T
+                          @ np.asarray(cfg.facing_world, dtype=float)).tolist()
         else:
-            facing = -np.array([0.0, 0.0, 1.0])  # toward the camera
-        facing = facing - (facing @ up) * up
-        if np.linalg.norm(facing) < 1e-6:
-            facing = -np.array([0.0, 1.0, 0.0]) - (-(up[1])) * up
-        facing /= np.linalg.norm(facing)
-        right = np.cross(facing, up)
-        return right / np.linalg.norm(right)
+            fx, fy, fz = 0.0, 0.0, -1.0  # toward the camera
+        along = fx * ux + fy * uy + fz * uz
+        fx, fy, fz = fx - along * ux, fy - along * uy, fz - along * uz
+        if math.sqrt(fx * fx + fy * fy + fz * fz) < 1e-6:
+            fx, fy, fz = uy * ux, -1.0 + uy * uy, uy * uz  # -y, made horizontal
+        n = math.sqrt(fx * fx + fy * fy + fz * fz)
+        fx, fy, fz = fx / n, fy / n, fz / n
+        rx, ry, rz = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux  # facing x up
+        n = math.sqrt(rx * rx + ry * ry + rz * rz)
+        return np.array([rx / n, ry / n, rz / n])
 
     def _hand_from_tip(self, frame: DepthFrame, graph: BodyGraph, tip: int, raw: np.ndarray,
                        allowed: np.ndarray, connected: bool, hand_len: float = 0.19,
@@ -421,7 +430,7 @@ class HandTracker:
                 self._why += f" {value * 1e4:.0f} cm2"
             return None
         self._why = ""
-        conf = float(np.clip(area / 0.004, 0.2, 1.0))
+        conf = min(max(float(area) / 0.004, 0.2), 1.0)
         hand = Hand("", True, centroid.copy(), centroid.copy(), R, R.copy(), np.zeros((6, 3)),
                     (rr, cc), float(area), conf, connected=connected)
         hand.p_surface, hand.tip, hand.forearm_axis = centroid, graph.points[tip].copy(), axis
