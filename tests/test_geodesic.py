@@ -162,3 +162,19 @@ def test_the_depth_cleaner_maps_non_finite_readings_as_numpy_does():
     a[3, 4], a[5, 6], a[7, 8] = np.nan, np.inf, -np.inf
     out = finite_depth(a)
     assert out.dtype == np.float32 and np.array_equal(out, np.nan_to_num(a, nan=0.0))
+
+
+def test_masked_median_is_numpys_median_of_the_selection():
+    from perception.image_kernels import masked_median
+
+    rng = np.random.default_rng(2)
+    for n in (1, 2, 7, 100, 1001):
+        v = rng.normal(size=n)
+        for _ in range(5):
+            m = rng.random(n) < 0.5
+            if m.any():
+                assert masked_median(v, m) == np.median(v[m])
+        assert np.isnan(masked_median(v, np.zeros(n, bool)))
+    pts = rng.normal(size=(50, 3))  # a strided column, as the tracker passes it
+    m = rng.random(50) < 0.3
+    assert masked_median(pts[:, 2], m) == np.median(pts[m, 2])
