@@ -18,6 +18,7 @@ hand), so a user can train them on their own camera's images.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,21 +113,22 @@ def _silhouette(hand: np.ndarray) -> np.ndarray:
     contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return np.zeros(n_feat)
-    c = max(contours, key=cv2.contourArea)
-    area = max(cv2.contourArea(c), 1.0)
-    hull = cv2.convexHull(c)
-    solidity = area / max(cv2.contourArea(hull), 1.0)
+    areas = [cv2.contourArea(k) for k in contours]
+    best = int(np.argmax(areas)) if len(contours) > 1 else 0
+    c = contours[best]
+    area = max(areas[best], 1.0)
+    hull_idx = cv2.convexHull(c, returnPoints=False)  # the hull's points are c[hull_idx]
+    solidity = area / max(cv2.contourArea(c[hull_idx[:, 0]]), 1.0)
     perim = cv2.arcLength(c, True)
     x, y, w, h = cv2.boundingRect(c)
     extent = area / max(w * h, 1)
     mu = cv2.moments(c)
     # eigenvalues of the second-moment matrix [[a, b], [b, c]], in closed form
     a, b, c2 = (mu[k] / max(mu["m00"], 1) for k in ("mu20", "mu11", "mu02"))
-    r = np.hypot(0.5 * (a - c2), b)
-    elong = np.sqrt(max(0.5 * (a + c2) - r, 0.0) / max(0.5 * (a + c2) + r, 1e-9))
-    scale = np.sqrt(area)
+    r = math.hypot(0.5 * (a - c2), b)
+    elong = math.sqrt(max(0.5 * (a + c2) - r, 0.0) / max(0.5 * (a + c2) + r, 1e-9))
+    scale = math.sqrt(area)
     depths = []
-    hull_idx = cv2.convexHull(c, returnPoints=False)
     if hull_idx is not None and len(hull_idx) > 3 and len(c) > 3:
         try:
             d = cv2.convexityDefects(c, hull_idx)

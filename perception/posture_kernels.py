@@ -36,7 +36,12 @@ def orientation_histograms(img, cell, bins):
                   - float(img[r0, c0]) - 2.0 * float(img[r0, c]) - float(img[r0, c2]))
             mag = math.sqrt(gx * gx + gy * gy)
             if mag > 0.0:
-                frac = (math.atan2(gy, gx) % math.pi) / math.pi
+                a = math.atan2(gy, gx)  # [-pi, pi] -> [0, pi), as a % pi (faster)
+                if a < 0.0:
+                    a += math.pi
+                if a >= math.pi:
+                    a -= math.pi
+                frac = a / math.pi
                 b = min(int(frac * bins), bins - 1)
                 out[((r // cell) * kc + c // cell) * bins + b] += mag
     return out
