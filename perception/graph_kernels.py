@@ -276,3 +276,23 @@ def sample_polyline(points, path, n):
         for e in range(3):
             out[k, e] = points[a, e] + f * (points[b, e] - points[a, e])
     return out
+
+
+@njit(cache=True, nogil=True)
+def nearest_sq_distance(points, p):
+    """The smallest squared distance from p (3,) to the rows of points (n, 3) (inf if none)."""
+    best = np.inf
+    for i in range(points.shape[0]):
+        dx, dy, dz = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
+        best = min(best, dx * dx + dy * dy + dz * dz)
+    return best
+
+
+@njit(cache=True, nogil=True)
+def within(points, p, radius, mask):
+    """Clear the mask of the rows of points (n, 3) at radius or farther from p (3,)."""
+    r2 = radius * radius
+    for i in range(points.shape[0]):
+        if mask[i]:
+            dx, dy, dz = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
+            mask[i] = dx * dx + dy * dy + dz * dz < r2

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from perception import graph_kernels as gk
 from perception import hand_kernels as hk
 from perception import image_kernels as ik
 from perception.frame import DepthFrame
@@ -181,9 +182,8 @@ class HandTracker:
         t1 = time.perf_counter()
         ms["foreground"] = (t1 - t0) * 1e3
         n_fg = int(np.count_nonzero(fg))
-        empty = TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
         if n_fg < 50:
-            return empty
+            return _empty(ms)
         stride = max(1, int(np.ceil(np.sqrt(n_fg / cfg.target_nodes))))
         up = frame.up_camera
         lateral_axis = self._lateral_axis(frame, up)
@@ -197,11 +197,11 @@ class HandTracker:
         # point near its lateral middle
         n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
         if n_lab < 2:
-            return empty
+            return _empty(ms)
         body_lab = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
         body2d = lab == body_lab
         if np.count_nonzero(body2d) < 30:
-            return empty
+            return _empty(ms)
         rows_b = np.nonzero(body2d.any(axis=1))[0]
         r0, r1 = rows_b[0], rows_b[-1]
         mid_rows = body2d.copy()  # the middle third of the body's image rows: the torso
@@ -225,7 +225,7 @@ class HandTracker:
         t2 = time.perf_counter()
         ms["graph"] = (t2 - t1) * 1e3
         if graph.n < 30:
-            return empty
+            return _empty(ms)
         gr, gc = graph.rows // stride, graph.cols // stride
         h_nodes = height[gr, gc]
         lat = lat_grid[gr, gc]
@@ -242,11 +242,11 @@ class HandTracker:
         main_c = int(np.bincount(comp[body]).argmax()) if np.any(body) else 0
         band_n &= sizes[comp] >= 15
         if not np.any(band_n):
-            return empty
+            return _empty(ms)
         top = min(top, float(h_nodes[band_n].max()))
         cand = np.nonzero(band_n & (h_nodes > top - 0.12))[0]
         if len(cand) == 0:
-            return empty
+            return _empty(ms)
         head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
         head_p = graph.points[head]
         source, offset = head, 0.0
@@ -267,7 +267,7 @@ class HandTracker:
         t4 = time.perf_counter()
         ms["extremities"] = (t4 - t3) * 1e3
         candidates = []
-        limb_points: list[np.ndarray] = []  # surface points along accepted hands' routes
+        limb = np.empty((0, 3))  # surface points along accepted hands' routes
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
         self.debug = []  # why each candidate was kept or not (diagnostics, see `_why`)
         # distances from every extremity, each search bounded to a hand's reach
@@ -281,8 +281,7 @@ class HandTracker:
             if cut_h is not None and h_nodes[e] < cut_h + 0.06:
                 self.debug.append(("leg", e))
                 continue  # a leg stump at the cut
-            if limb_points and np.min(np.sum((np.concatenate(limb_points) - graph.points[e]) ** 2,
-                                             axis=1)) < 0.07 ** 2:
+            if len(limb) and gk.nearest_sq_distance(limb, graph.points[e]) < 0.07 ** 2:
                 self.debug.append(("on_limb", e))
                 continue  # on the way to a hand already found (an elbow)
             cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len,
@@ -294,10 +293,10 @@ class HandTracker:
             if cand_hand is None and getattr(self, "_why", "") == "cut by the image border":
                 # an arm leaving the image: its hand is out of view, and the points along
                 # it (the elbow of a raised arm) are not hands either
-                limb_points.append(graph.points[path_to(pred, e)])
+                limb = np.concatenate([limb, graph.points[path_to(pred, e)]])
             if cand_hand is not None:
                 path = path_to(pred, e)
-                limb_points.append(graph.points[path])
+                limb = np.concatenate([limb, graph.points[path]])
                 chain = np.vstack([graph.points[path], head_p])  # tip ... source, head
                 cand_hand.route = sample_route(chain, np.arange(len(chain)), 6)
                 candidates.append(cand_hand)
@@ -310,7 +309,7 @@ class HandTracker:
         torso_depth = float(ik.masked_median(graph.points[:, 2],
                                              torso_sel if np.any(torso_sel) else body))
         near_nodes = (graph.points[:, 2] < torso_depth - cfg.near_margin_m) & keep
-        near_nodes &= np.linalg.norm(graph.points - head_p, axis=1) < 1.1
+        gk.within(graph.points, head_p, 1.1, near_nodes)
         if np.any(near_nodes):
             n_near, lab_near = graph.components(near_nodes)
             for c in range(n_near):
@@ -479,6 +478,11 @@ class HandTracker:
     def quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
         """A rotation matrix as a unit quaternion (x, y, z, w)."""
         return _rot_to_quat_xyzw(R)
+
+
+def _empty(ms: dict[str, float]) -> TrackResult:
+    """The result of a frame that holds no person (or too little of one)."""
+    return TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
 
 
 def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.014) -> None:

@@ -178,3 +178,18 @@ def test_masked_median_is_numpys_median_of_the_selection():
     pts = rng.normal(size=(50, 3))  # a strided column, as the tracker passes it
     m = rng.random(50) < 0.3
     assert masked_median(pts[:, 2], m) == np.median(pts[m, 2])
+
+
+def test_point_distance_kernels_agree_with_numpy():
+    from perception.graph_kernels import nearest_sq_distance, within
+
+    rng = np.random.default_rng(8)
+    pts = rng.normal(size=(300, 3))
+    p = rng.normal(size=3)
+    d = np.linalg.norm(pts - p, axis=1)
+    assert nearest_sq_distance(pts, p) == pytest.approx(d.min() ** 2, rel=1e-12)
+    assert nearest_sq_distance(np.empty((0, 3)), p) == np.inf
+    mask = rng.random(300) < 0.7
+    expected = mask & (d < 1.1)
+    within(pts, p, 1.1, mask)
+    np.testing.assert_array_equal(mask, expected)
