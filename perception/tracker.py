@@ -60,17 +60,27 @@ class TrackerConfig:
     noise_sigma_1m: float = 0.005  # expected depth noise at 1 m (membership tolerance) [m]
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+_ZERO3, _EYE3, _NO_ROUTE = _read_only(np.zeros(3)), _read_only(np.eye(3)), _read_only(np.zeros((6, 3)))
+
+
 @dataclass
 class Hand:
     """One tracked hand (camera frame unless named world)."""
 
     side: str
     detected: bool
-    p_camera: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    p_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    R_camera: np.ndarray = field(default_factory=lambda: np.eye(3))  # columns x (to fingers), y, z (normal)
-    R_world: np.ndarray = field(default_factory=lambda: np.eye(3))
-    route: np.ndarray = field(default_factory=lambda: np.zeros((6, 3)))  # head->hand, world, from head
+    # the defaults are shared read-only arrays (a hand not found is made several times a
+    # frame, and five fresh arrays cost ~20 us): a found hand gets arrays of its own
+    p_camera: np.ndarray = field(default_factory=lambda: _ZERO3)
+    p_world: np.ndarray = field(default_factory=lambda: _ZERO3)
+    R_camera: np.ndarray = field(default_factory=lambda: _EYE3)  # columns x (to fingers), y, z (normal)
+    R_world: np.ndarray = field(default_factory=lambda: _EYE3)
+    route: np.ndarray = field(default_factory=lambda: _NO_ROUTE)  # head->hand, world, from head
     pixels: tuple[np.ndarray, np.ndarray] = (np.zeros(0, int), np.zeros(0, int))  # (rows, cols)
     area_m2: float = 0.0
     confidence: float = 0.0
