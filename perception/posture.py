@@ -118,7 +118,8 @@ def _silhouette(hand: np.ndarray) -> np.ndarray:
     c = contours[best]
     area = max(areas[best], 1.0)
     hull_idx = cv2.convexHull(c, returnPoints=False)  # the hull's points are c[hull_idx]
-    solidity = area / max(cv2.contourArea(c[hull_idx[:, 0]]), 1.0)
+    hull = c[hull_idx[:, 0]] if hull_idx is not None else c
+    solidity = area / max(cv2.contourArea(hull), 1.0)
     perim = cv2.arcLength(c, True)
     x, y, w, h = cv2.boundingRect(c)
     extent = area / max(w * h, 1)
