@@ -36,9 +36,9 @@ class Limits:
     v_max: np.ndarray  # [rad/s]
     effort: np.ndarray  # [N m]
 
-    @property
+    @cached_property
     def q_mid(self) -> np.ndarray:
-        """The middle of each joint's range [rad]."""
+        """The middle of each joint's range [rad] (computed once: read every control tick)."""
         return (self.q_min + self.q_max) / 2
 
 

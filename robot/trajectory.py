@@ -232,17 +232,19 @@ class JointTrajectory:
         code = int(result)
         if code < 0:
             raise TrajectoryError(code, RESULT_NAMES.get(code, "unknown"), f"target={target}")
-        out = self._out
-        pos, vel, acc = np.array(out.new_position), np.array(out.new_velocity), \
-            np.array(out.new_acceleration)
+        pos, vel, acc = self._new_state()
         if self.limits.p_min is not None and not self.stopping:
             unsafe = self._unsafe
             if unsafe_axes(pos, vel, acc, *self._brake_limits, unsafe):
                 code = self._brake(unsafe)
-                pos, vel, acc = np.array(out.new_position), np.array(out.new_velocity), \
-                    np.array(out.new_acceleration)
-        out.pass_to_input(inp)
+                pos, vel, acc = self._new_state()
+        self._out.pass_to_input(inp)
         return TrajectoryState(pos, vel, acc, code == int(Result.Finished))
+
+    def _new_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = self._out
+        return np.array(out.new_position), np.array(out.new_velocity), \
+            np.array(out.new_acceleration)
 
     def _brake(self, unsafe: np.ndarray) -> int:
         """Redo this tick with braking on every DoF that could not stop inside its limits."""
