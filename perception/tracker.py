@@ -445,10 +445,6 @@ class HandTracker:
         hand.p_surface, hand.tip, hand.forearm_axis = centroid, graph.points[tip].copy(), axis
         return hand
 
-    def _route(self, frame, graph: BodyGraph, pred: np.ndarray, tip: int, head: int) -> np.ndarray:
-        path = path_to(pred, tip)
-        return sample_route(graph.points, path, 6)
-
     def _associate(self, frame: DepthFrame, cands: list[Hand], head_p: np.ndarray,
                    right_axis: np.ndarray) -> dict[str, Hand]:
         cfg = self.config
