@@ -296,3 +296,36 @@ def within(points, p, radius, mask):
         if mask[i]:
             dx, dy, dz = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
             mask[i] = dx * dx + dy * dy + dz * dz < r2
+
+
+@njit(cache=True, nogil=True)
+def label_extent(labels, n, v):
+    """Per label 0..n-1, max - min of `v` over the nodes carrying it (labels < 0 skipped;
+    -inf for a label no node carries).
+    """
+    lo = np.full(n, np.inf)
+    hi = np.full(n, -np.inf)
+    for i in range(len(labels)):
+        c = labels[i]
+        if c >= 0:
+            lo[c] = min(lo[c], v[i])
+            hi[c] = max(hi[c], v[i])
+    return hi - lo
+
+
+@njit(cache=True, nogil=True)
+def rises_within(d_from, d_head, radius, level):
+    """Whether any node nearer than `radius` in `d_from` lies beyond `level` in `d_head`."""
+    for i in range(len(d_from)):
+        if d_from[i] < radius and d_head[i] > level:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def first_below(v, level):
+    """The first index where `v` < `level`, or -1."""
+    for i in range(len(v)):
+        if v[i] < level:
+            return i
+    return -1

@@ -33,6 +33,7 @@ from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
 
 HAND_REACH_M = 0.28  # [m] searched along a branch from its tip: the hand and some forearm
+TERMINAL_M, TERMINAL_RISE_M = 0.25, 0.10  # [m] see `_terminal`
 
 
 @dataclass
@@ -49,8 +50,11 @@ class TrackerConfig:
     min_branch_m: float = 0.30  # an extremity this close (geodesic) to a source is not a limb
     max_extremities: int = 7
     head_band_m: float = 0.15  # the head lies within this lateral distance of the body middle
+    column_m: float = 0.07  # half-width of the torso-neck-head column the head is reached by
+    column_min_m: float = 0.30  # the head's part of that column is at least this tall [m]
     leg_cut_fraction: float = 0.30  # drop points below this fraction of the head height
-    min_hand_px_area_m2: float = 0.002  # hand blobs smaller than this are noise [m^2]
+    min_hand_px_area_m2: float = 0.0008  # hand blobs smaller than this are noise [m^2]
+    likely_hand_min_m2: float = 0.002  # smaller ones (a far hand seen edge-on) come last [m^2]
     max_hand_px_area_m2: float = 0.025  # larger: a torso corner, not a hand [m^2]
     likely_hand_max_m2: float = 0.015  # larger candidates are chosen only after the others [m^2]
     facing_world: tuple[float, float, float] | None = None  # operator's facing; None: toward camera
@@ -92,6 +96,8 @@ class Hand:
     forearm_axis: np.ndarray | None = None  # unit vector from the hand toward the forearm
     d_head: float = -np.inf  # geodesic distance of the tip from the head [m] (branch ends)
     priority: int = 0  # 1: found in front of the torso (preferred over branch ends)
+    terminal: bool = True  # False: the body goes on farther from the head (an elbow, a knuckle)
+    tip_node: int = -1  # the graph node of `tip`
 
 
 @dataclass
@@ -253,6 +259,20 @@ class HandTracker:
         band_n &= sizes[comp] >= 15
         if not np.any(band_n):
             return _empty(ms)
+        # a hand raised above the head is the body's top too, but the graph reaches it only
+        # through the shoulder: keep the band's nodes on the part of a narrow central column
+        # (head, neck, torso) that holds most of the torso, or on a part as tall and wide as
+        # a head and neck (a forearm across the chest cuts the column in two; a hand above
+        # the head is a narrow piece of it)
+        column = body & (np.abs(lat - lat_mid) < cfg.column_m)
+        n_col, comp_col = graph.components(column)
+        torso_col = column & mid_rows[gr, gc]
+        if n_col and np.any(torso_col):
+            keep_c = _head_like(comp_col, n_col, h_nodes, lat, cfg.column_min_m,
+                                1.7 * cfg.column_m)
+            keep_c[int(np.bincount(comp_col[torso_col]).argmax())] = True
+            if np.any(band_n & keep_c[comp_col]):
+                band_n &= keep_c[comp_col]
         top = min(top, float(h_nodes[band_n].max()))
         cand = np.nonzero(band_n & (h_nodes > top - 0.12))[0]
         if len(cand) == 0:
@@ -281,8 +301,8 @@ class HandTracker:
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
         self.debug = []  # why each candidate was kept or not (diagnostics, see `_why`)
         # distances from every extremity, each search bounded to a hand's reach
-        if extremities:
-            d_tips = graph.distance_rows(extremities, limit=HAND_REACH_M + 0.01)
+        d_tips = (graph.distance_rows(extremities, limit=HAND_REACH_M + 0.01) if extremities
+                  else np.empty((0, graph.n)))
         ext_row = {e: i for i, e in enumerate(extremities)}
         for e in sorted(extremities, key=lambda n: -d_head[n]):
             if cut_h is not None and h_nodes[e] < 0.5 * top and abs(lat[e] - lat_mid) < 0.11 * top:
@@ -291,21 +311,25 @@ class HandTracker:
             if cut_h is not None and h_nodes[e] < cut_h + 0.06:
                 self.debug.append(("leg", e))
                 continue  # a leg stump at the cut
-            if len(limb) and gk.nearest_sq_distance(limb, graph.points[e]) < 0.07 ** 2:
+            path = path_to(pred, e)
+            if len(limb) and (gk.nearest_sq_distance(limb, graph.points[e]) < 0.07 ** 2
+                              or _runs_along(limb, graph.points[path], d_head[path],
+                                             float(d_head[e]))):
                 self.debug.append(("on_limb", e))
                 continue  # on the way to a hand already found (an elbow)
             cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len,
                                             d_tip=d_tips[ext_row[e]])
             if cand_hand is not None:
                 cand_hand.d_head = float(d_head[e])
+                cand_hand.terminal = _terminal(d_tips[ext_row[e]], d_head, float(d_head[e]))
+                cand_hand.tip_node = e
             self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
                                float(d_head[e]), getattr(self, "_why", "")))
             if cand_hand is None and getattr(self, "_why", "") == "cut by the image border":
                 # an arm leaving the image: its hand is out of view, and the points along
                 # it (the elbow of a raised arm) are not hands either
-                limb = np.concatenate([limb, graph.points[path_to(pred, e)]])
+                limb = np.concatenate([limb, graph.points[path]])
             if cand_hand is not None:
-                path = path_to(pred, e)
                 limb = np.concatenate([limb, graph.points[path]])
                 chain = np.vstack([graph.points[path], head_p])  # tip ... source, head
                 cand_hand.route = sample_route(chain, np.arange(len(chain)), 6)
@@ -347,19 +371,26 @@ class HandTracker:
                               if np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.10
                               and not np.any(near_px[h.pixels])]
                 cand_hand.priority = 1
+                if np.isfinite(d_head[tip]):
+                    cand_hand.terminal = _terminal(graph.distances(tip, limit=TERMINAL_M + 0.01),
+                                                   d_head, float(d_head[tip]))
                 cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
                                                np.array([1, 0]))
                 candidates.append(cand_hand)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
-        # blobs cut off before the body first, then the hand-sized ones (a hand and the
-        # wrist with it are up to ~135 cm^2; most larger candidates are elbows, knees and
-        # forearms: 5 of 751 true hands against 106 of 310 others over 150 cm^2 on the
-        # training operators), then by how far along the body they are
-        candidates.sort(key=lambda h: (-h.priority, h.area_m2 > cfg.likely_hand_max_m2))
+        # ends of the body first (see `_terminal`), then all but the smallest (under 20 cm^2:
+        # a far hand seen edge-on, or a stub), then blobs cut off before the body, then the
+        # hand-sized ones (a hand and the wrist with it are up to ~135 cm^2; most larger
+        # candidates are elbows, knees and forearms: 5 of 751 true hands against 106 of 310
+        # others over 150 cm^2 on the training operators), then by how far along the body
+        # they are; one per limb
+        candidates.sort(key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
+                                       -h.priority, h.area_m2 > cfg.likely_hand_max_m2))
         chosen: list[Hand] = []
         for h in candidates:
-            if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10 for c in chosen):
+            if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10
+                   and not _same_limb(h, c, d_tips, ext_row) for c in chosen):
                 chosen.append(h)
         candidates = chosen
         hands = self._associate(frame, candidates[:2], head_p, lateral_axis)
@@ -484,6 +515,44 @@ class HandTracker:
     def quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
         """A rotation matrix as a unit quaternion (x, y, z, w)."""
         return _rot_to_quat_xyzw(R)
+
+
+def _head_like(comp: np.ndarray, n: int, h: np.ndarray, lat: np.ndarray, min_h: float,
+               min_w: float) -> np.ndarray:
+    """Per component (and a last False for label -1): at least `min_h` tall and `min_w`
+    wide [m].
+    """
+    out = np.zeros(n + 1, bool)
+    out[:n] = (gk.label_extent(comp, n, h) >= min_h) & (gk.label_extent(comp, n, lat) >= min_w)
+    return out
+
+
+def _runs_along(limb: np.ndarray, path_pts: np.ndarray, path_d: np.ndarray, d_tip: float
+                ) -> bool:
+    """Whether a branch's route, 15 cm back from its tip, runs within 5 cm of a route
+    already taken (an elbow's outer corner lies beyond 7 cm of its hand's route, which
+    hugs the inner side, but its way back along the upper arm does not).
+    """
+    j = gk.first_below(path_d, d_tip - 0.15)
+    return j >= 0 and gk.nearest_sq_distance(limb, path_pts[j]) < 0.05 ** 2
+
+
+def _terminal(d_tip: np.ndarray, d_head: np.ndarray, d_tip_head: float) -> bool:
+    """Whether a candidate ends the body: no node within `TERMINAL_M` of its tip lies
+    farther from the head by `TERMINAL_RISE_M` (an elbow's corner, a knuckle of a hand
+    found twice and a forearm's end before a hand cut off do not).
+    """
+    return not gk.rises_within(d_tip, d_head, TERMINAL_M, d_tip_head + TERMINAL_RISE_M)
+
+
+def _same_limb(a: Hand, b: Hand, d_tips: np.ndarray, row: dict[int, int]) -> bool:
+    """Whether two branch ends lie on one limb: within a hand's reach of each other along
+    the body (an elbow and its hand, a hand found twice), where two hands are joined only
+    through the shoulders.
+    """
+    if a.tip_node not in row or b.tip_node not in row:
+        return False
+    return bool(d_tips[row[b.tip_node], a.tip_node] < HAND_REACH_M)
 
 
 def _empty(ms: dict[str, float]) -> TrackResult:

@@ -193,3 +193,27 @@ def test_point_distance_kernels_agree_with_numpy():
     expected = mask & (d < 1.1)
     within(pts, p, 1.1, mask)
     np.testing.assert_array_equal(mask, expected)
+
+
+def test_label_extent_is_numpys_range_per_label():
+    from perception.graph_kernels import label_extent
+
+    rng = np.random.default_rng(9)
+    labels = rng.integers(-1, 5, size=400)
+    labels[labels == 3] = 4  # label 3 carried by no node
+    v = rng.normal(size=400)
+    got = label_extent(labels, 6, v)
+    for c in range(6):
+        sel = v[labels == c]
+        assert got[c] == (np.ptp(sel) if len(sel) else -np.inf)
+
+
+def test_scan_kernels_agree_with_numpy():
+    from perception.graph_kernels import first_below, rises_within
+
+    rng = np.random.default_rng(10)
+    for _ in range(50):
+        a, b = rng.random(60), rng.random(60)
+        assert rises_within(a, b, 0.2, 0.7) == bool(np.any((a < 0.2) & (b > 0.7)))
+        below = np.nonzero(a < 0.05)[0]
+        assert first_below(a, 0.05) == (below[0] if len(below) else -1)
