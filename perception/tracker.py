@@ -366,10 +366,17 @@ class HandTracker:
                                    len(nodes), getattr(self, "_why", "")))
                 if cand_hand is None:
                     continue
-                # branch candidates ending next to a part cut off before them are its stubs
+                # a part touching one found before it in the image is the same arm (a fist
+                # held out and the strip of forearm behind it): the nearer to the camera stays
+                touching = [h for h in overlapping if h.priority]
+                if any(h.tip[2] <= cand_hand.tip[2] for h in touching):
+                    continue
+                # and branch candidates ending next to a part cut off before them are its stubs
+                gone = {id(h) for h in touching}
                 candidates = [h for h in candidates
-                              if np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.10
-                              and not np.any(near_px[h.pixels])]
+                              if id(h) not in gone and (h.priority or (
+                                  np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.10
+                                  and not np.any(near_px[h.pixels])))]
                 cand_hand.priority = 1
                 if np.isfinite(d_head[tip]):
                     cand_hand.terminal = _terminal(graph.distances(tip, limit=TERMINAL_M + 0.01),
@@ -384,9 +391,11 @@ class HandTracker:
         # hand-sized ones (a hand and the wrist with it are up to ~135 cm^2; most larger
         # candidates are elbows, knees and forearms: 5 of 751 true hands against 106 of 310
         # others over 150 cm^2 on the training operators), then by how far along the body
-        # they are; one per limb
+        # they are (blobs before the body: nearest to the camera first, a fist held out
+        # before the strip of forearm behind it); one per limb
         candidates.sort(key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
-                                       -h.priority, h.area_m2 > cfg.likely_hand_max_m2))
+                                       -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
+                                       h.tip[2] if h.priority else 0.0))
         chosen: list[Hand] = []
         for h in candidates:
             if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10
