@@ -31,9 +31,7 @@ from perception import hand_kernels as hk
 from perception import image_kernels as ik
 from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
-
-HAND_REACH_M = 0.28  # [m] searched along a branch from its tip: the hand and some forearm
-TERMINAL_M, TERMINAL_RISE_M = 0.25, 0.10  # [m] see `_terminal`
+from perception.hand_choice import HAND_REACH_M, TERMINAL_M, head_like, runs_along, same_limb, terminal
 
 
 @dataclass
@@ -268,7 +266,7 @@ class HandTracker:
         n_col, comp_col = graph.components(column)
         torso_col = column & mid_rows[gr, gc]
         if n_col and np.any(torso_col):
-            keep_c = _head_like(comp_col, n_col, h_nodes, lat, cfg.column_min_m,
+            keep_c = head_like(comp_col, n_col, h_nodes, lat, cfg.column_min_m,
                                 1.7 * cfg.column_m)
             keep_c[int(np.bincount(comp_col[torso_col]).argmax())] = True
             if np.any(band_n & keep_c[comp_col]):
@@ -313,7 +311,7 @@ class HandTracker:
                 continue  # a leg stump at the cut
             path = path_to(pred, e)
             if len(limb) and (gk.nearest_sq_distance(limb, graph.points[e]) < 0.07 ** 2
-                              or _runs_along(limb, graph.points[path], d_head[path],
+                              or runs_along(limb, graph.points[path], d_head[path],
                                              float(d_head[e]))):
                 self.debug.append(("on_limb", e))
                 continue  # on the way to a hand already found (an elbow)
@@ -321,7 +319,7 @@ class HandTracker:
                                             d_tip=d_tips[ext_row[e]])
             if cand_hand is not None:
                 cand_hand.d_head = float(d_head[e])
-                cand_hand.terminal = _terminal(d_tips[ext_row[e]], d_head, float(d_head[e]))
+                cand_hand.terminal = terminal(d_tips[ext_row[e]], d_head, float(d_head[e]))
                 cand_hand.tip_node = e
             self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
                                float(d_head[e]), getattr(self, "_why", "")))
@@ -379,14 +377,14 @@ class HandTracker:
                                   and not np.any(near_px[h.pixels])))]
                 cand_hand.priority = 1
                 if np.isfinite(d_head[tip]):
-                    cand_hand.terminal = _terminal(graph.distances(tip, limit=TERMINAL_M + 0.01),
+                    cand_hand.terminal = terminal(graph.distances(tip, limit=TERMINAL_M + 0.01),
                                                    d_head, float(d_head[tip]))
                 cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
                                                np.array([1, 0]))
                 candidates.append(cand_hand)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
-        # ends of the body first (see `_terminal`), then all but the smallest (under 20 cm^2:
+        # ends of the body first (see `hand_choice.terminal`), then all but the smallest (under 20 cm^2:
         # a far hand seen edge-on, or a stub), then blobs cut off before the body, then the
         # hand-sized ones (a hand and the wrist with it are up to ~135 cm^2; most larger
         # candidates are elbows, knees and forearms: 5 of 751 true hands against 106 of 310
@@ -399,7 +397,7 @@ class HandTracker:
         chosen: list[Hand] = []
         for h in candidates:
             if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10
-                   and not _same_limb(h, c, d_tips, ext_row) for c in chosen):
+                   and not same_limb(h, c, d_tips, ext_row) for c in chosen):
                 chosen.append(h)
         candidates = chosen
         hands = self._associate(frame, candidates[:2], head_p, lateral_axis)
@@ -524,44 +522,6 @@ class HandTracker:
     def quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
         """A rotation matrix as a unit quaternion (x, y, z, w)."""
         return _rot_to_quat_xyzw(R)
-
-
-def _head_like(comp: np.ndarray, n: int, h: np.ndarray, lat: np.ndarray, min_h: float,
-               min_w: float) -> np.ndarray:
-    """Per component (and a last False for label -1): at least `min_h` tall and `min_w`
-    wide [m].
-    """
-    out = np.zeros(n + 1, bool)
-    out[:n] = (gk.label_extent(comp, n, h) >= min_h) & (gk.label_extent(comp, n, lat) >= min_w)
-    return out
-
-
-def _runs_along(limb: np.ndarray, path_pts: np.ndarray, path_d: np.ndarray, d_tip: float
-                ) -> bool:
-    """Whether a branch's route, 15 cm back from its tip, runs within 5 cm of a route
-    already taken (an elbow's outer corner lies beyond 7 cm of its hand's route, which
-    hugs the inner side, but its way back along the upper arm does not).
-    """
-    j = gk.first_below(path_d, d_tip - 0.15)
-    return j >= 0 and gk.nearest_sq_distance(limb, path_pts[j]) < 0.05 ** 2
-
-
-def _terminal(d_tip: np.ndarray, d_head: np.ndarray, d_tip_head: float) -> bool:
-    """Whether a candidate ends the body: no node within `TERMINAL_M` of its tip lies
-    farther from the head by `TERMINAL_RISE_M` (an elbow's corner, a knuckle of a hand
-    found twice and a forearm's end before a hand cut off do not).
-    """
-    return not gk.rises_within(d_tip, d_head, TERMINAL_M, d_tip_head + TERMINAL_RISE_M)
-
-
-def _same_limb(a: Hand, b: Hand, d_tips: np.ndarray, row: dict[int, int]) -> bool:
-    """Whether two branch ends lie on one limb: within a hand's reach of each other along
-    the body (an elbow and its hand, a hand found twice), where two hands are joined only
-    through the shoulders.
-    """
-    if a.tip_node not in row or b.tip_node not in row:
-        return False
-    return bool(d_tips[row[b.tip_node], a.tip_node] < HAND_REACH_M)
 
 
 def _empty(ms: dict[str, float]) -> TrackResult:
