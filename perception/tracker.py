@@ -258,21 +258,24 @@ class HandTracker:
         if not np.any(band_n):
             return _empty(ms)
         # a hand raised above the head is the body's top too, but the graph reaches it only
-        # through the shoulder: keep the band's nodes on the part of a narrow central column
-        # (head, neck, torso) that holds most of the torso, or on a part as tall and wide as
-        # a head and neck (a forearm across the chest cuts the column in two; a hand above
-        # the head is a narrow piece of it)
+        # through the shoulder: the top is the highest of the band's nodes on the part of a
+        # narrow central column (head, neck, torso) that holds most of the torso, or on a
+        # part as tall and wide as a head and neck (a forearm across the chest cuts the
+        # column in two; a hand above the head is a narrow piece of it)
+        head_band = band_n
         column = body & (np.abs(lat - lat_mid) < cfg.column_m)
         n_col, comp_col = graph.components(column)
         torso_col = column & mid_rows[gr, gc]
         if n_col and np.any(torso_col):
             keep_c = head_like(comp_col, n_col, h_nodes, lat, cfg.column_min_m,
-                                1.7 * cfg.column_m)
+                               1.7 * cfg.column_m)
             keep_c[int(np.bincount(comp_col[torso_col]).argmax())] = True
             if np.any(band_n & keep_c[comp_col]):
-                band_n &= keep_c[comp_col]
-        top = min(top, float(h_nodes[band_n].max()))
-        cand = np.nonzero(band_n & (h_nodes > top - 0.12))[0]
+                head_band = band_n & keep_c[comp_col]
+        top = min(top, float(h_nodes[head_band].max()))
+        # the head point: a band node 8 cm below that top (the arm tracker's body offsets
+        # are measured from where this puts it)
+        cand = np.nonzero(band_n & (h_nodes > top - 0.12) & (h_nodes <= top))[0]
         if len(cand) == 0:
             return _empty(ms)
         head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
