@@ -48,7 +48,7 @@ class TrackerConfig:
     min_branch_m: float = 0.30  # an extremity this close (geodesic) to a source is not a limb
     max_extremities: int = 7
     head_band_m: float = 0.15  # the head lies within this lateral distance of the body middle
-    column_m: float = 0.07  # half-width of the torso-neck-head column the head is reached by
+    column_m: float = 0.07  # half-width of the torso-neck-head column the head's top lies on
     column_min_m: float = 0.30  # the head's part of that column is at least this tall [m]
     leg_cut_fraction: float = 0.30  # drop points below this fraction of the head height
     min_hand_px_area_m2: float = 0.0008  # hand blobs smaller than this are noise [m^2]
@@ -381,15 +381,15 @@ class HandTracker:
                 cand_hand.priority = 1
                 if np.isfinite(d_head[tip]):
                     cand_hand.terminal = terminal(graph.distances(tip, limit=TERMINAL_M + 0.01),
-                                                   d_head, float(d_head[tip]))
+                                                  d_head, float(d_head[tip]))
                 cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
                                                np.array([1, 0]))
                 candidates.append(cand_hand)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
-        # ends of the body first (see `hand_choice.terminal`), then all but the smallest (under 20 cm^2:
-        # a far hand seen edge-on, or a stub), then blobs cut off before the body, then the
-        # hand-sized ones (a hand and the wrist with it are up to ~135 cm^2; most larger
+        # ends of the body first (`hand_choice.terminal`), then all but the smallest (under
+        # 20 cm^2: a far hand seen edge-on, or a stub), then blobs cut off before the body,
+        # then the hand-sized ones (a hand and the wrist with it are up to ~135 cm^2; most larger
         # candidates are elbows, knees and forearms: 5 of 751 true hands against 106 of 310
         # others over 150 cm^2 on the training operators), then by how far along the body
         # they are (blobs before the body: nearest to the camera first, a fist held out
