@@ -31,7 +31,7 @@ from perception import hand_kernels as hk
 from perception import image_kernels as ik
 from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
-from perception.hand_choice import HAND_REACH_M, TERMINAL_M, head_like, runs_along, same_limb, terminal
+from perception.hand_choice import HAND_REACH_M, head_like, runs_along, same_limb, terminal
 
 
 @dataclass
@@ -361,8 +361,9 @@ class HandTracker:
                     continue  # a branch runs on beyond this part: its end is the hand
                 region = np.zeros(graph.n, bool)
                 region[nodes] = True
+                d_tip = graph.distances(tip, limit=HAND_REACH_M + 0.01)
                 cand_hand = self._hand_from_tip(frame, graph, tip, raw, region, False,
-                                                hand_len, need_elongated=False)
+                                                hand_len, need_elongated=False, d_tip=d_tip)
                 self.debug.append(("near_hand" if cand_hand is not None else "near_not_hand",
                                    len(nodes), getattr(self, "_why", "")))
                 if cand_hand is None:
@@ -380,8 +381,7 @@ class HandTracker:
                                   and not np.any(near_px[h.pixels])))]
                 cand_hand.priority = 1
                 if np.isfinite(d_head[tip]):
-                    cand_hand.terminal = terminal(graph.distances(tip, limit=TERMINAL_M + 0.01),
-                                                  d_head, float(d_head[tip]))
+                    cand_hand.terminal = terminal(d_tip, d_head, float(d_head[tip]))
                 cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
                                                np.array([1, 0]))
                 candidates.append(cand_hand)
