@@ -1,8 +1,8 @@
 """A hand raised above the head: the tracker must not take it for the head.
 
 The head is the body's top near its lateral middle, and a hand held over the head is
-higher still; the tracker keeps the head on the part of a central column (head, neck,
-torso) joined to the torso. Truth: the renderer's head sphere and hand centre.
+higher still; the tracker takes the head's top on the part of a central column (head,
+neck, torso) joined to the torso. Truth: the renderer's head sphere and hand centre.
 """
 
 from __future__ import annotations
@@ -49,6 +49,6 @@ def test_a_hand_over_the_head_is_found_and_the_head_stays_on_the_head():
         d = [np.linalg.norm(h.p_world - rf.hands["right"].centre)
              for h in res.hands.values() if h.detected]
         found.append(bool(d) and min(d) < 0.10)
-    # before the column test: head 65 and hand 43 of 70 such frames; after: 70 and 58
+    # before the column test: head 65 and hand 43 of 70 such frames; after: 69 and 57
     assert np.mean(head_ok) >= 0.95
     assert np.mean(found) >= 0.72
