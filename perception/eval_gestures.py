@@ -22,11 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.five_state import ClassLabelFilter, FiveStateClassifier, FiveStateConfig
+from perception.five_state import ClassLabelFilter, FiveStateClassifier, FiveStateConfig, lagged
 from perception.gesture_motion import STATES, operator_sequences
 from perception.segment_classifier import cross_person
 
 ARM_ACTIONS = ("waveHands", "push", "pull", "clapHands", "throw")
+LOOK_AHEAD = 5  # frames (167 ms at 30 fps): the look-ahead variant's `lag`
 
 
 def _rates(y: np.ndarray, p: np.ndarray) -> dict:
@@ -46,8 +47,7 @@ def late_oracle_tp(seqs, lags=(1, 2, 3)) -> dict:
     y = np.concatenate([lab for _, lab in seqs])
     out = {}
     for lag in lags:
-        p = np.concatenate([np.r_[np.full(min(lag, len(lab)), lab[0]), lab[:-lag]][:len(lab)]
-                            for _, lab in seqs])
+        p = np.concatenate([lagged(lab, lag) for _, lab in seqs])
         out[str(lag)] = {s: r["tp"] for s, r in _rates(y, p).items()}
     return out
 
@@ -90,6 +90,13 @@ def five_state_depth(quick: bool = False) -> dict:
         clf = FiveStateClassifier(FiveStateConfig(feedback=fb)).fit(train_a, train_b if fb else None)
         res[name] = _rates(y, _online(clf, test))
         res[name + "_debounced"] = _rates(y, _online(clf, test, (7, 5)))
+    # the same, saying each frame's state LOOK_AHEAD frames later (scored against that frame)
+    y_lag = np.concatenate([lagged(lab, LOOK_AHEAD) for _, lab in test])
+    res["look_ahead_frames"] = LOOK_AHEAD
+    for name, fb in (("with_rbf", True), ("without_rbf", False)):
+        clf = FiveStateClassifier(FiveStateConfig(feedback=fb, lag=LOOK_AHEAD)).fit(
+            train_a, train_b if fb else None)
+        res[name + "_look_ahead"] = _rates(y_lag, _online(clf, test))
     res["late_oracle_tp"] = late_oracle_tp(test)
     pf_ms = np.concatenate([s.pf_ms for s in test_s])
     res["arm_angles_deg"] = {"particle_filter": angle_errors_deg(test_s, "q_pf"),
@@ -191,7 +198,8 @@ def evaluate(data_root: Path, quick: bool = False) -> dict:
     from perception.eval_assembly import assembly_depth
 
     asm_depth = assembly_depth(quick)
-    keys = ("with_rbf", "without_rbf", "with_rbf_debounced", "without_rbf_debounced")
+    keys = ("with_rbf", "without_rbf", "with_rbf_debounced", "without_rbf_debounced",
+            "with_rbf_look_ahead", "without_rbf_look_ahead")
     return {"five_state": {k: fd[k] for k in keys},
             "five_state_depth": fd,
             "five_state_skeleton": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
@@ -208,13 +216,15 @@ def markdown(res: dict) -> str:
     fd = res["five_state_depth"]
     lines = [f"five-state classifier, {fd['level']}, operators held out:", "",
              "| state | TP with RBF | FP with RBF | TP without | FP without | TP without, debounced | "
-             "FP without, debounced | TP skeleton level (RBF) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             f"FP without, debounced | TP / FP {fd['look_ahead_frames']} frames late, RBF | "
+             "TP skeleton level (RBF) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     fs, sk = res["five_state"], res["five_state_skeleton"]
     for s in STATES:
         a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["without_rbf_debounced"][s]
+        d = fs["with_rbf_look_ahead"][s]
         lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
-                     f"| {sk['with_rbf'][s]['tp']} |")
+                     f"| {d['tp']} / {d['fp']} | {sk['with_rbf'][s]['tp']} |")
     late = fd["late_oracle_tp"]
     lines += ["", "ceiling: TP of the true states reported late (a causal classifier's latency)", "",
               "| state | " + " | ".join(f"{k} frame{'s' if k != '1' else ''} late" for k in late) + " |",

@@ -5,8 +5,17 @@ numbers fed back from an RBF network that predicts the next state from the
 MLP's previous output (44 in all, as in the paper). Training, as the seed:
 the RBF network is trained on a subset of operators disjoint from the MLP's,
 to predict the state at t+1 from a feedback-free MLP's posterior at t; then
-the final MLP learns with the fed-back numbers. The ablation (`feedback=False`)
-is the same MLP on the 40 numbers only.
+the final MLP learns with the fed-back numbers. The fed-back numbers it learns
+from come from posteriors of feedback-free MLPs that did not see the sequence
+(cross-fitted over `feedback_folds` blocks of operators): fed from the MLP's own
+training posteriors, nearly always right, it learned to trust the feedback more
+than a test sequence's deserves, and the loop fed its own errors back (on depth
+angles idle fell from 0.94 to 0.82 TP). The ablation (`feedback=False`) is the
+same MLP on the 40 numbers only.
+
+`lag` (frames, default 0 = the seed's causal classifier): trained to say the
+state of the frame `lag` frames back, so the 10-frame window holds `lag` frames
+after it; the start and the end of a move are seen, at the cost of `lag` / 30 s.
 
 Online: `update(angles) -> (state, scores)`, one arm, one frame at a time;
 the forward passes run in numpy (~20 us) instead of sklearn's predict_proba
@@ -29,6 +38,16 @@ from perception.gesture_motion import STATES
 
 HISTORY = 10
 N_FEEDBACK = 4  # the predicted probabilities of the 4 non-idle states
+
+
+def lagged(labels: np.ndarray, lag: int) -> np.ndarray:
+    """The labels a classifier with look-ahead `lag` is scored (and trained) against: at
+    frame t the state of frame t - lag (the first state repeated before the start).
+    """
+    labels = np.asarray(labels)
+    if lag <= 0 or len(labels) == 0:
+        return labels
+    return np.r_[np.full(min(lag, len(labels)), labels[0]), labels[:-lag]][:len(labels)]
 
 
 def windows(angles: np.ndarray) -> np.ndarray:
@@ -88,6 +107,8 @@ class FiveStateConfig:
     hidden: tuple[int, int] = (64, 32)
     rbf_centres: int = 20
     feedback: bool = True
+    feedback_folds: int = 4  # cross-fitting of the final MLP's training feedback
+    lag: int = 0  # frames of look-ahead: the state said at frame t is frame t - lag's
     seed: int = 0
 
 
@@ -105,11 +126,16 @@ class FiveStateClassifier:
 
     def fit(self, seqs_mlp: list[tuple[np.ndarray, np.ndarray]],
             seqs_rbf: list[tuple[np.ndarray, np.ndarray]] | None = None) -> FiveStateClassifier:
-        """Train on (angles, labels) sequences; `seqs_rbf` (other operators) for the RBF net."""
-        Xa = np.vstack([windows(q) for q, _ in seqs_mlp])
+        """Train on (angles, labels) sequences; `seqs_rbf` (other operators) for the RBF net.
+        Labels are each frame's own state; `config.lag` shifts them here.
+        """
+        lag = self.config.lag
+        seqs_mlp = [(q, lagged(lab, lag)) for q, lab in seqs_mlp]
+        Xs = [windows(q) for q, _ in seqs_mlp]
         ya = np.concatenate([lab for _, lab in seqs_mlp])
-        self.scaler = StandardScaler().fit(Xa)
-        mlp0 = self._mlp().fit(self.scaler.transform(Xa), ya)
+        self.scaler = StandardScaler().fit(np.vstack(Xs))
+        Xs = [self.scaler.transform(x) for x in Xs]
+        mlp0 = self._mlp().fit(np.vstack(Xs), ya)
         self.mlp0 = mlp0
         if not self.config.feedback:
             self.mlp = mlp0
@@ -122,17 +148,33 @@ class FiveStateClassifier:
         for q, lab in seqs_rbf:
             p = self._proba(mlp0, self.scaler.transform(windows(q)))
             P.append(p[:-1])
-            Y.append(lab[1:])
+            Y.append(lagged(lab, lag)[1:])
         self.rbf = _Rbf(self.config.rbf_centres, self.config.seed).fit(np.vstack(P), np.concatenate(Y))
-        # the final MLP with the fed-back numbers (from MLP0's previous posterior)
+        # the final MLP with the fed-back numbers (from a previous posterior of an MLP that
+        # did not learn from the sequence)
         X1 = []
-        for q, _ in seqs_mlp:
-            xa = self.scaler.transform(windows(q))
-            p0 = self._proba(mlp0, xa)
+        for x, p0 in zip(Xs, self._held_out_posteriors(Xs, [lab for _, lab in seqs_mlp])):
             fb = self.rbf.predict_proba(np.vstack([p0[:1], p0[:-1]]))[:, 1:]
-            X1.append(np.hstack([xa, fb]))
+            X1.append(np.hstack([x, fb]))
         self.mlp = self._mlp().fit(np.vstack(X1), ya)
         return self
+
+    def _held_out_posteriors(self, Xs: list[np.ndarray], ys: list[np.ndarray]) -> list[np.ndarray]:
+        """Feedback-free MLP posteriors of each training sequence from an MLP trained on the
+        other blocks of sequences (contiguous blocks: one operator's sequences stay together
+        when they are listed together); in-sample (`mlp0`) when there are too few sequences.
+        """
+        k = min(self.config.feedback_folds, len(Xs))
+        if k < 2:
+            return [self._proba(self.mlp0, x) for x in Xs]
+        fold = np.arange(len(Xs)) * k // len(Xs)
+        out: list[np.ndarray] = [np.empty(0)] * len(Xs)
+        for f in range(k):
+            rest = np.flatnonzero(fold != f)
+            m = self._mlp().fit(np.vstack([Xs[i] for i in rest]), np.concatenate([ys[i] for i in rest]))
+            for i in np.flatnonzero(fold == f):
+                out[i] = self._proba(m, Xs[i])
+        return out
 
     @staticmethod
     def _proba(mlp: MLPClassifier, X: np.ndarray) -> np.ndarray:
@@ -148,7 +190,9 @@ class FiveStateClassifier:
         self._prev: np.ndarray | None = None
 
     def update(self, angles: np.ndarray) -> tuple[str, dict[str, float]]:
-        """One frame of one arm's 4 angles [rad] -> (state, score per state)."""
+        """One frame of one arm's 4 angles [rad] -> (state, score per state): the state of
+        this frame, or with `config.lag` of the frame that many frames back.
+        """
         a = np.asarray(angles, dtype=float)
         if not self._hist:
             for _ in range(HISTORY - 1):

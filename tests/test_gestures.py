@@ -71,6 +71,51 @@ def test_the_late_oracle_loses_its_lag_at_the_start_of_every_phase():
     assert tp == {"idle": 0.9, "preparation": 0.6, "pointing": 0.8, "hello": 0.8, "retraction": 0.6}
 
 
+def test_lagged_labels_are_the_state_of_the_frame_lag_frames_back():
+    from perception.five_state import lagged
+
+    lab = np.array([0, 0, 1, 1, 1, 2])
+    assert list(lagged(lab, 2)) == [0, 0, 0, 0, 1, 1]
+    assert list(lagged(lab, 0)) == list(lab) and list(lagged(lab[:1], 3)) == [0]
+
+
+def test_looking_ahead_sees_the_short_transitions_a_causal_window_misses(classifiers):
+    """A min-jerk move barely moves in its first and last frames: a window that ends at the
+    frame misses them, one holding 5 frames after it sees them."""
+    from perception.five_state import lagged
+
+    a = [s for o in range(6) for s in operator_sequences(o)]
+    late = FiveStateClassifier(FiveStateConfig(feedback=False, lag=5)).fit(a)
+    test = [s for o in range(200, 204) for s in operator_sequences(o)]
+    y = np.concatenate([lab for _, lab in test])
+    y5 = np.concatenate([lagged(lab, 5) for _, lab in test])
+    p0 = np.concatenate([classifiers[False].predict_sequence(q) for q, _ in test])
+    p5 = np.concatenate([late.predict_sequence(q) for q, _ in test])
+    for state in ("preparation", "retraction"):
+        i = STATES.index(state)
+        assert np.mean(p5[y5 == i] == i) > np.mean(p0[y == i] == i) + 0.03, state
+
+
+def test_the_fed_back_mlp_learns_from_posteriors_as_unsure_as_unseen_operators_get(classifiers):
+    """The final MLP's training feedback comes from MLPs that did not see the sequence: as
+    right about it as about operators never seen, not as about their own training data."""
+    from perception.five_state import windows
+
+    clf = classifiers[True]
+    a = [s for o in range(6) for s in operator_sequences(o)]
+    test = [s for o in range(200, 204) for s in operator_sequences(o)]
+    Xs = [clf.scaler.transform(windows(q)) for q, _ in a]
+
+    def acc(posts, seqs):
+        return np.mean(np.concatenate([np.argmax(p, 1) == lab for p, (_, lab) in zip(posts, seqs)]))
+
+    held_out = acc(clf._held_out_posteriors(Xs, [lab for _, lab in a]), a)
+    in_sample = acc([clf._proba(clf.mlp0, x) for x in Xs], a)
+    unseen = acc([clf._proba(clf.mlp0, clf.scaler.transform(windows(q))) for q, _ in test], test)
+    assert abs(held_out - unseen) < abs(in_sample - unseen)
+    assert in_sample > held_out
+
+
 def test_online_update_matches_the_batch_run_and_the_filter_debounces(classifiers):
     clf = classifiers[True]
     q, _ = operator_sequences(300)[0]
