@@ -16,9 +16,11 @@ frame's likelihood of a particle has two parts, as in the seed:
 
 The seed projects into a 2-D silhouette; with a depth camera the same test
 is done in depth, which also tells an elbow hanging in front of the torso
-from one held out to the side. Body orientation is taken as facing the
-camera's opposite (`facing_world`), where the seed used a quantised HMM;
-said plainly in the report. Prediction is a random walk per frame; the
+from one held out to the side. Body orientation: with `orientation` (a
+`perception.body_orientation.BodyOrientationHMM`, the seed's quantised HMM
+over the heading, observed from the chest's breadth in the depth image) the
+arm hangs from the body as it is turned, frame by frame; without, from a
+body facing `facing_world`. Prediction is a random walk per frame; the
 proposal mixes in poses from the analytic two-link solution at several
 swivel angles (importance sampling from the observation), so the filter
 recovers after a loss in one frame. Resampling is systematic when the
@@ -39,6 +41,7 @@ from perception.arm_from_depth import (
     body_frame,
     shoulder_from_head,
 )
+from perception.body_orientation import BodyOrientationHMM
 from perception.frame import DepthFrame
 
 FOREARM = 0.146  # of the height H
@@ -112,9 +115,11 @@ class ArmParticleFilter:
     """One arm's particle filter; `update` once per frame."""
 
     def __init__(self, side: str, config: ArmTrackerConfig | None = None,
-                 facing_world: np.ndarray = np.array([-1.0, 0.0, 0.0]), floor_z: float = -0.75):
+                 facing_world: np.ndarray = np.array([-1.0, 0.0, 0.0]), floor_z: float = -0.75,
+                 orientation: BodyOrientationHMM | None = None):
         self.side, self.config = side, config or ArmTrackerConfig()
         self.R_body = body_frame(np.asarray(facing_world, float))
+        self.orientation = orientation
         self.floor_z = floor_z
         self.rng = np.random.default_rng(self.config.seed)
         self.reset()
@@ -188,8 +193,12 @@ class ArmParticleFilter:
         """One frame: the tracked head (None: nothing to hang the arm on) and hand (None: lost)."""
         if head_world is None:
             self.reset()
+            if self.orientation is not None:
+                self.orientation.reset()
             return None
         c = self.config
+        if self.orientation is not None:
+            self.R_body = body_frame(self.orientation.update(frame, head_world))
         shoulder, H = shoulder_from_head(np.asarray(head_world, float), self.floor_z, self.R_body,
                                          self.side)
         hand_obs = None if hand_world is None else np.asarray(hand_world, float)

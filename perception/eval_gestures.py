@@ -100,7 +100,9 @@ def five_state_depth(quick: bool = False) -> dict:
     res["late_oracle_tp"] = late_oracle_tp(test)
     pf_ms = np.concatenate([s.pf_ms for s in test_s])
     res["arm_angles_deg"] = {"particle_filter": angle_errors_deg(test_s, "q_pf"),
+                             "particle_filter_orientation_hmm": angle_errors_deg(test_s, "q_pf_hmm"),
                              "analytic": angle_errors_deg(test_s, "q_analytic")}
+    res["turning"] = turning_arm_angles(list(range(500, 501 if quick else 504)))
     res["particle_filter_ms"] = {"p50": round(float(np.median(pf_ms)), 3),
                                  "p99": round(float(np.percentile(pf_ms, 99)), 3)}
     an_ms = np.concatenate([s.analytic_ms for s in test_s])
@@ -111,6 +113,23 @@ def five_state_depth(quick: bool = False) -> dict:
     res["operators"] = {"mlp": n_a, "rbf": n_b, "test": n_t}
     res["level"] = "front view 224x171, 5 mm ToF noise, tracked, particle-filter angles"
     return res
+
+
+def turning_arm_angles(operators: list[int], turn_deg: float = 40.0) -> dict:
+    """Arm angles of operators who turn to and fro by up to `turn_deg` while gesturing: the
+    particle filter on a body facing the camera against the one on the orientation HMM's
+    heading, and the HMM's heading error.
+    """
+    from perception.gesture_depth import angle_errors_deg, depth_gesture_set
+
+    seqs = depth_gesture_set(operators, n_gestures=3, turn_deg=turn_deg)
+    err = np.concatenate([s.heading_err_deg for s in seqs])
+    err = err[np.isfinite(err)]
+    return {"turn_deg": turn_deg, "operators": len(operators),
+            "facing_camera": angle_errors_deg(seqs, "q_pf"),
+            "orientation_hmm": angle_errors_deg(seqs, "q_pf_hmm"),
+            "heading_err_deg": {"p50": round(float(np.median(err)), 1),
+                                "p95": round(float(np.percentile(err, 95)), 1)}}
 
 
 def five_state(quick: bool = False) -> dict:
@@ -233,11 +252,18 @@ def markdown(res: dict) -> str:
     pf, an = fd["arm_angles_deg"]["particle_filter"], fd["arm_angles_deg"]["analytic"]
     lines += ["", "| arm angles vs truth [deg] p50 / p95 | q1 | q2 | q3 | q4 | frames with angles |",
               "| --- | --- | --- | --- | --- | --- |"]
-    for name, e in (("particle filter", pf), ("analytic (lowest elbow)", an)):
+    hm, tu = fd["arm_angles_deg"]["particle_filter_orientation_hmm"], fd["turning"]
+    rows = (("particle filter", pf), ("particle filter, orientation HMM", hm),
+            ("analytic (lowest elbow)", an),
+            (f"turning +-{tu['turn_deg']:g} deg: particle filter, facing the camera", tu["facing_camera"]),
+            (f"turning +-{tu['turn_deg']:g} deg: particle filter, orientation HMM", tu["orientation_hmm"]))
+    for name, e in rows:
         lines.append(f"| {name} | " + " | ".join(f"{e[k]['p50']} / {e[k]['p95']}" for k in
                                                  ("q1", "q2", "q3", "q4")) + f" | {e['coverage']} |")
     lines.append(f"\nparticle filter: {fd['particle_filter_ms']['p50']} ms per frame (p50), "
-                 f"{fd['particle_filter_ms']['p99']} ms p99; analytic: {fd['analytic_ms']}")
+                 f"{fd['particle_filter_ms']['p99']} ms p99; analytic: {fd['analytic_ms']}; the HMM's "
+                 f"heading error on the turning operators p50 / p95 {tu['heading_err_deg']['p50']} / "
+                 f"{tu['heading_err_deg']['p95']} deg")
     lines += ["", "| real data (persons held out) | accuracy |", "| --- | --- |"]
     for k, v in res["real"].items():
         lines.append(f"| {k} | {v} |")

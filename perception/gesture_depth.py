@@ -18,6 +18,7 @@ import numpy as np
 
 from perception.arm_from_depth import arm_from_depth
 from perception.arm_tracker import ArmParticleFilter, ArmTrackerConfig
+from perception.body_orientation import BodyOrientationHMM
 from perception.gesture_motion import REST, GestureStyle, gesture_sequence, steering_sequence
 from perception.human import Anthropometry, ArmPose, BodyPose, Operator
 from perception.noise import TofNoise
@@ -40,13 +41,18 @@ class DepthGestures:
     pf_ms: np.ndarray  # (n,) particle filter time per frame
     analytic_ms: np.ndarray  # (n,) analytic arm time per frame (NaN where the hand was lost)
     detected: np.ndarray  # (n,) the tracker found the right hand
+    q_pf_hmm: np.ndarray | None = None  # (n, 4) particle filter on the orientation HMM's body
+    heading_err_deg: np.ndarray | None = None  # (n,) |HMM heading - true heading| (NaN: no head)
 
 
 def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str = "224x171",
                            noise_mm: float = 5.0, pf: ArmTrackerConfig | None = None,
-                           steering_frames: int = 0) -> DepthGestures:
+                           steering_frames: int = 0, turn_deg: float = 0.0) -> DepthGestures:
     """Render, track and estimate one operator's right-arm gestures (seeded by `operator`),
-    then `steering_frames` of a hand-guiding arm (labelled idle: not a gesture).
+    then `steering_frames` of a hand-guiding arm (labelled idle: not a gesture). With
+    `turn_deg` the operator turns to and fro by up to that much (a 6 s period) while
+    gesturing. Two particle filters run on the same frames: one with the body facing the
+    camera (`q_pf`), one on the orientation HMM's heading (`q_pf_hmm`).
     """
     import time
 
@@ -63,15 +69,20 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
     ren = SceneRenderer(cam, SceneConfig(noise=noise))
     tracker = HandTracker()
     filt = ArmParticleFilter("right", pf or ArmTrackerConfig(seed=operator), FACING, FLOOR_Z)
+    hmm = BodyOrientationHMM(FACING, FLOOR_Z)
+    filt_hmm = ArmParticleFilter("right", pf or ArmTrackerConfig(seed=operator), FACING, FLOOR_Z, hmm)
     n = len(q)
     q_pf = np.full((n, 4), np.nan)
     q_an = np.full((n, 4), np.nan)
+    q_hmm = np.full((n, 4), np.nan)
+    head_err = np.full(n, np.nan)
     ms = np.zeros(n)
     an_ms = np.full(n, np.nan)
     det = np.zeros(n, bool)
     rest = ArmPose(REST.copy())  # the left arm hangs
     for k in range(n):
-        pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi, 0.0, rest, ArmPose(q[k]))
+        turn = np.radians(turn_deg) * np.sin(2 * np.pi * k / (6.0 * 30.0))
+        pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi + turn, 0.0, rest, ArmPose(q[k]))
         pose.right.pronation = face_pronation(body, pose, "right", cam.T_world_camera[:3, 3])
         rf = ren.render(body, pose, rng=rng)
         res = tracker.update(rf.frame)
@@ -82,11 +93,15 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
         ms[k] = (time.perf_counter() - t0) * 1e3
         if est is not None:
             q_pf[k] = est.q
+        est = filt_hmm.update(rf.frame, res.head_world, hand.p_world if hand.detected else None)
+        if est is not None:
+            q_hmm[k] = est.q
+            head_err[k] = abs(np.degrees(hmm.heading_offset() - turn))
         if res.head_world is not None and hand.detected:
             t0 = time.perf_counter()
             q_an[k] = arm_from_depth(res.head_world, hand.p_world, FACING, FLOOR_Z, "right")[0]
             an_ms[k] = (time.perf_counter() - t0) * 1e3
-    return DepthGestures(q, labels, q_pf, q_an, ms, an_ms, det)
+    return DepthGestures(q, labels, q_pf, q_an, ms, an_ms, det, q_hmm, head_err)
 
 
 def angle_errors_deg(seqs: list[DepthGestures], which: str) -> dict:
@@ -102,12 +117,12 @@ def angle_errors_deg(seqs: list[DepthGestures], which: str) -> dict:
 
 
 def _one(args) -> DepthGestures:
-    operator, n_gestures, steering = args
-    return depth_gesture_sequence(operator, n_gestures, steering_frames=steering)
+    operator, n_gestures, steering, turn = args
+    return depth_gesture_sequence(operator, n_gestures, steering_frames=steering, turn_deg=turn)
 
 
 def depth_gesture_set(operators, n_gestures: int = 4, steering_frames: int = 0,
-                      progress: bool = True) -> list[DepthGestures]:
+                      progress: bool = True, turn_deg: float = 0.0) -> list[DepthGestures]:
     """Several operators' rendered sequences, on every core (rendering is the slow part).
 
     The workers are spawned: a script calling this must guard its top level with
@@ -119,7 +134,7 @@ def depth_gesture_set(operators, n_gestures: int = 4, steering_frames: int = 0,
 
     from tqdm import tqdm
 
-    jobs = [(o, n_gestures, steering_frames) for o in operators]
+    jobs = [(o, n_gestures, steering_frames, turn_deg) for o in operators]
     n_proc = max(1, min(len(jobs), os.cpu_count() or 1))
     bar = tqdm(total=len(jobs), desc="render + track arm gestures", unit="operator",
                file=sys.stderr, disable=not progress)

@@ -36,3 +36,18 @@ def test_particle_filter_angles_beat_the_analytic_ones_on_rendered_gestures():
 def test_no_head_means_no_arm_and_a_fresh_start():
     f = ArmParticleFilter("right")
     assert f.update(None, None, None) is None and f.particles is None
+
+
+def test_the_orientation_hmm_follows_a_turning_operator_and_the_arm_with_it():
+    """The operator turns to and fro by 35 deg while gesturing: the HMM's heading stays
+    near the renderer's, and the filter hung from it gets the flexion better than the one
+    that takes the body as facing the camera."""
+    seq = depth_gesture_sequence(4, n_gestures=2, turn_deg=35.0)
+    err = seq.heading_err_deg[np.isfinite(seq.heading_err_deg)]
+    assert len(err) > 0.95 * len(seq.labels)
+    assert np.percentile(err, 90) < 12.0, np.percentile(err, [50, 90])
+    n = len(seq.labels)
+    turn = np.degrees(np.abs(np.radians(35.0) * np.sin(2 * np.pi * np.arange(n) / 180.0)))
+    assert np.median(turn) > 15.0  # what the facing-camera assumption is off by
+    hmm, facing = angle_errors_deg([seq], "q_pf_hmm"), angle_errors_deg([seq], "q_pf")
+    assert hmm["q1"]["p50"] < facing["q1"]["p50"], (hmm, facing)
