@@ -57,7 +57,6 @@ class BodyOrientationHMM:
         d = self.offsets[:, None] - self.offsets[None, :]
         T = np.exp(-0.5 * (d / np.radians(c.step_deg)) ** 2)
         self.transition = T / T.sum(axis=0, keepdims=True)  # column j: from bin j
-        self.last_observation: float | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -121,7 +120,6 @@ class BodyOrientationHMM:
         c = self.config
         self.belief = self.transition @ self.belief
         obs = self.observe(frame, head_world) if head_world is not None else None
-        self.last_observation = obs
         if obs is not None:
             lik = (1 - c.outlier) * np.exp(-0.5 * ((self.offsets - obs) / np.radians(c.sigma_deg)) ** 2) \
                 + c.outlier
