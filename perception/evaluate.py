@@ -5,7 +5,9 @@ the tracker produced for training operators (numbers 0..n_train-1) over every
 resolution and noise level; every run then renders operators never used for
 training (numbers from 1000 on). A hand counts for the detection rate when it
 lies wholly in the image and does not touch the torso (8 cm); hands closer to
-the torso are reported apart (the geodesic method's weak spot).
+the torso are reported apart (the geodesic method's weak spot), and so are hands
+whose tip, wrist and centre lie in the image but part of which crosses its
+border (the tracker refuses a blob cut by the border: its centre would be off).
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
     """One (resolution, noise) run over fresh held-out operators."""
     rng = np.random.default_rng(cfg.seed * 7919 + int(noise_mm * 10) + len(resolution))
     ours = Perception(classifiers["ours"])
-    visible = found = near_torso = near_torso_found = 0
+    visible = found = near_torso = near_torso_found = on_border = on_border_found = 0
     side_ok = side_n = 0
     centre, centre_15, orient, forearm = [], [], [], []
     posture_hits = {m: {"palm": [0, 0], "fist": [0, 0]} for m in classifiers}
@@ -100,7 +102,7 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         detected = [h for h in res.hands.values() if h.detected]
         eye = s.camera.T_world_camera[:3, 3]
         for side, gt in rf.hands.items():
-            if not rf.in_view(side):
+            if not rf.in_view(side, whole=False):
                 continue
             touching = torso_distance(op, s.pose, gt.centre) < 0.08
             match = None
@@ -109,6 +111,11 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
                 j = int(np.argmin(d))
                 if d[j] < 0.10:
                     match = detected[j]
+            if not rf.in_view(side):
+                if not touching:  # tip, wrist and centre inside, but a part on the border
+                    on_border += 1
+                    on_border_found += match is not None
+                continue
             if touching:
                 near_torso += 1
                 near_torso_found += match is not None
@@ -143,6 +150,8 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         "detection_rate": round(found / visible, 4) if visible else None,
         "hands_touching_torso": near_torso,
         "detection_rate_touching_torso": round(near_torso_found / near_torso, 4) if near_torso else None,
+        "hands_on_border": on_border,
+        "detection_rate_on_border": round(on_border_found / on_border, 4) if on_border else None,
         "side_correct": round(side_ok / side_n, 4) if side_n else None,
         "centre_err_mm": _pct(centre),
         "centre_err_mm_1_3_to_1_7_m": _pct(centre_15),

@@ -115,7 +115,7 @@ def _dot(a, b):
 @njit(cache=True, nogil=True)
 def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx, fy,
                   reach, nb, lo, hi, wrist_default, need_elongated, noise_sigma_1m,
-                  min_area, max_area):
+                  min_area, max_area, border_fraction):
     """The hand grown from node `tip` (see `HandTracker._hand_from_tip`).
 
     Returns (status, value, centroid (3,), R (3, 3), axis (3,), area, pixel rows, pixel
@@ -268,7 +268,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
             if rr[i] <= 2 or cc[i] <= 2 or rr[i] >= h - 3 or cc[i] >= w - 3:
                 n_edge += 1
             n_sel += 1
-    if n_edge > max(2.0, 0.04 * n_sel):
+    if n_edge > max(2.0, border_fraction * n_sel):
         return 5, 0.0, z3, no_r, z3, 0.0, empty, empty
     if not (min_area <= area <= max_area):
         return 6, area, z3, no_r, z3, area, empty, empty

@@ -89,8 +89,14 @@ class RenderedFrame:
     part_index: np.ndarray  # (h, w) primitive index per pixel (-1: none)
     labels: list[str]  # part label of each primitive
 
-    def in_view(self, side: str, margin_px: float = 3.0, min_px: int = 40) -> bool:
-        """The hand lies wholly inside the image and at least `min_px` of it are seen."""
+    def in_view(self, side: str, margin_px: float = 3.0, min_px: int = 40,
+                whole: bool = True) -> bool:
+        """The hand lies wholly inside the image and at least `min_px` of it are seen.
+
+        Wholly: its tip, wrist and centre `margin_px` inside the border, and (`whole`)
+        none of its pixels on the `margin_px` outermost rows and columns (a finger or a
+        fist's side can cross the border while those three points lie inside).
+        """
         t = self.hands[side]
         k = self.frame.intrinsics
         T_cw = np.linalg.inv(self.frame.T_world_camera)
@@ -100,7 +106,17 @@ class RenderedFrame:
         uv = k.project(pts)
         inside = ((uv[:, 0] >= margin_px) & (uv[:, 0] <= k.width - 1 - margin_px)
                   & (uv[:, 1] >= margin_px) & (uv[:, 1] <= k.height - 1 - margin_px))
-        return bool(np.all(inside)) and self.hand_visible[side] >= min_px
+        if not (bool(np.all(inside)) and self.hand_visible[side] >= min_px):
+            return False
+        if whole:
+            m = max(1, int(np.ceil(margin_px)))
+            ids = [i for i, lab in enumerate(self.labels) if lab == f"hand_{side}"]
+            idx = self.part_index
+            rim = np.concatenate([idx[:m].ravel(), idx[-m:].ravel(), idx[:, :m].ravel(),
+                                  idx[:, -m:].ravel()])
+            if np.isin(rim, ids).any():
+                return False
+        return True
 
 
 def _to_camera(p: Primitive, T_cw: np.ndarray) -> Primitive:

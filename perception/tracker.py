@@ -60,6 +60,7 @@ class TrackerConfig:
     assoc_max_m: float = 0.35  # previous-hand association radius
     near_margin_m: float = 0.15  # parts this much nearer than the torso are looked at by depth
     noise_sigma_1m: float = 0.005  # expected depth noise at 1 m (membership tolerance) [m]
+    border_max_fraction: float = 0.04  # more of a hand's pixels on the image border: cut
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -299,6 +300,7 @@ class HandTracker:
         ms["extremities"] = (t4 - t3) * 1e3
         candidates = []
         limb = np.empty((0, 3))  # surface points along accepted hands' routes
+        cut_arm = np.zeros(graph.n, bool)  # the routes to arms the image border cuts
         hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
         self.debug = []  # why each candidate was kept or not (diagnostics, see `_why`)
         # distances from every extremity, each search bounded to a hand's reach
@@ -330,6 +332,7 @@ class HandTracker:
                 # an arm leaving the image: its hand is out of view, and the points along
                 # it (the elbow of a raised arm) are not hands either
                 limb = np.concatenate([limb, graph.points[path]])
+                cut_arm[path] = True
             if cand_hand is not None:
                 limb = np.concatenate([limb, graph.points[path]])
                 chain = np.vstack([graph.points[path], head_p])  # tip ... source, head
@@ -351,10 +354,16 @@ class HandTracker:
                 nodes = np.nonzero(lab_near == c)[0]
                 if len(nodes) < 4:
                     continue
+                if np.any(cut_arm[nodes]):
+                    self.debug.append(("near_cut", len(nodes)))
+                    continue  # a raised arm whose hand the border cuts: no hand in view
                 near_px = np.zeros(frame.depth.shape, np.uint8)
                 near_px[graph.rows[nodes], graph.cols[nodes]] = 1
                 near_px = cv2.dilate(near_px, np.ones((3 * stride + 1,) * 2, np.uint8)) > 0
                 tip = int(nodes[np.argmin(graph.points[nodes, 2])])
+                if not np.any(np.isfinite(d_head[nodes])):
+                    tip = self._far_end(graph.points[nodes], nodes, head_p, up, lateral_axis,
+                                        top if frame.frame_id != "camera" else 1.75)
                 overlapping = [h for h in candidates if np.any(near_px[h.pixels])]
                 if np.isfinite(d_head[tip]) and any(
                         h.d_head >= d_head[tip] - 0.05 for h in overlapping):
@@ -416,6 +425,21 @@ class HandTracker:
         head_w = frame.to_world(head_p)
         return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
 
+    @staticmethod
+    def _far_end(pts: np.ndarray, nodes: np.ndarray, head_p: np.ndarray, up: np.ndarray,
+                 right: np.ndarray, height: float) -> int:
+        """The hand of a part cut off from the body: its node farthest from both shoulders.
+
+        A forearm raised before an upper arm that points at the camera is cut off by
+        the depth jump along the upper arm; its nearest point is then the elbow, not the
+        hand. Shoulders 0.12 H below the head point and 0.13 H to each side.
+        """
+        base = head_p - 0.12 * height * up
+        off = 0.13 * height * right
+        d = np.minimum(np.sum((pts - (base + off)) ** 2, axis=1),
+                       np.sum((pts - (base - off)) ** 2, axis=1))
+        return int(nodes[np.argmax(d)])
+
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal); kept while pose and facing hold."""
         cfg = self.config
@@ -471,7 +495,8 @@ class HandTracker:
             np.ascontiguousarray(allowed, dtype=np.bool_), int(tip),
             np.ascontiguousarray(raw, dtype=np.float32), self._rays, float(k.fx), float(k.fy),
             reach, nb, lo, hi, int(round(hand_len / 0.01)), bool(need_elongated),
-            cfg.noise_sigma_1m, cfg.min_hand_px_area_m2, cfg.max_hand_px_area_m2)
+            cfg.noise_sigma_1m, cfg.min_hand_px_area_m2, cfg.max_hand_px_area_m2,
+            cfg.border_max_fraction)
         if status != hk.HAND:
             self._why = hk.WHY[status]
             if status == 3:

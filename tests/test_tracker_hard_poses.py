@@ -1,0 +1,63 @@
+"""Poses the front-view tracker got wrong, each checked against the renderer's truth.
+
+The poses come from misses of `gesturearm eval perception`'s random operators;
+with the tracker before these fixes each one put a hand on a forearm, 24-31 cm
+from the truth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception.human import Anthropometry, ArmPose, BodyPose, Operator
+from perception.noise import TofNoise
+from perception.scene import Camera, SceneConfig, SceneRenderer
+from perception.tracker import HandTracker
+
+
+def _scene(body, xy, heading_deg, yaw_deg, left, right, seed=0):
+    """(rendered frame, operator, pose) of one front view at 224x171 with 5 mm noise."""
+    d = np.radians
+    op = Operator(Anthropometry(*body))
+    pose = BodyPose(np.array([xy[0], xy[1], -0.75]), d(heading_deg), d(yaw_deg),
+                    ArmPose(d(left[0]), d(left[1]), left[2]),
+                    ArmPose(d(right[0]), d(right[1]), right[2]))
+    cam = Camera.front("224x171", operator_x=xy[0], height=1.3, look_at_z=1.15)
+    rf = SceneRenderer(cam, SceneConfig(noise=TofNoise(sigma_1m=0.005))).render(
+        op, pose, rng=np.random.default_rng(seed))
+    return rf, op, pose
+
+
+def _errors(rf, res):
+    """Per true hand, the distance [m] to the nearest reported hand; and the reported hands
+    more than 10 cm from both true ones."""
+    found = [h.p_world for h in res.hands.values() if h.detected]
+    err = {s: min((float(np.linalg.norm(p - gt.centre)) for p in found), default=np.inf)
+           for s, gt in rf.hands.items()}
+    false = [p for p in found if min(np.linalg.norm(p - gt.centre) for gt in rf.hands.values()) > 0.10]
+    return err, false
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_forearm_cut_off_by_the_upper_arm_pointing_at_the_camera_ends_in_its_hand(seed):
+    # right upper arm toward the camera, forearm up: the depth jump along the upper arm
+    # cuts the forearm off the body, and its nearest point is the elbow
+    rf, _, _ = _scene((1.629, 1.007, 1.02, 1.062), (2.319, -0.057), 199.6, 5.9,
+                      ([50, 44, -16, 67], 10, "fist"), ([92, 23, 18, 93], 87, "palm"), seed)
+    err, false = _errors(rf, HandTracker().update(rf.frame))
+    assert rf.in_view("right") and err["right"] < 0.05 and not false
+
+
+def test_an_arm_whose_fist_the_border_cuts_gives_no_hand_on_its_forearm():
+    rf, _, _ = _scene((1.932, 0.968, 1.032, 0.937), (2.598, -0.092), 220.6, 10.9,
+                      ([42, 9, 21, 11], -25, "palm"), ([127, 50, 20, 92], 201, "fist"))
+    # tip, wrist and centre lie inside the image, but part of the fist crosses the border
+    assert rf.in_view("right", whole=False) and not rf.in_view("right")
+    k = rf.frame.intrinsics
+    idx = rf.part_index
+    ids = [i for i, lab in enumerate(rf.labels) if lab == "hand_right"]
+    rim = np.isin(idx, ids) & ~np.pad(np.ones((k.height - 6, k.width - 6), bool), 3)
+    assert rim.any()
+    err, false = _errors(rf, HandTracker().update(rf.frame))
+    assert err["left"] < 0.05 and not false
