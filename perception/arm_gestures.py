@@ -37,6 +37,8 @@ class ArmGesturesConfig:
     min_pointing_extension: float = 0.8  # shoulder-hand distance over the straight arm's reach:
     # a pointing arm is stretched; a bent arm labelled pointing gives no ray
     tracker: ArmTrackerConfig | None = None
+    warmup_frames: int = 5  # after a (re)start the filter's particles are spread over the
+    # joint ranges: its first estimates are no pose, and are not classified (idle)
 
 
 @dataclass
@@ -67,6 +69,7 @@ class ArmGestures:
             self.classifiers[s] = clf
         self.debounce = {s: ClassLabelFilter(c.debounce_window, c.debounce_min) for s in c.sides}
         self.state = {s: "idle" for s in c.sides}
+        self.frames = {s: 0 for s in c.sides}  # since the filter (re)started
         self.seq = 0
 
     def update(self, frame: DepthFrame, head_world: np.ndarray | None,
@@ -79,7 +82,13 @@ class ArmGestures:
             if est is None:  # no body: the arm is idle as far as anyone can tell
                 self.classifiers[s].reset()
                 self.state[s] = "idle"
+                self.frames[s] = 0
                 out[s] = ArmGesture(s, "idle", "idle", {"idle": 1.0}, None, None, None, None)
+                continue
+            self.frames[s] += 1
+            if self.frames[s] <= self.config.warmup_frames:
+                out[s] = ArmGesture(s, "idle", "idle", {"idle": 1.0}, est.q, est.shoulder,
+                                    est.hand, None)
                 continue
             raw, scores = self.classifiers[s].update(est.q)
             lab = self.debounce[s](raw)

@@ -61,6 +61,11 @@ class ArmTrackerConfig:
     free_space_cap_m: float = 0.15  # a point in free space costs at most this much residual
     occluded_cost: float = 1.0  # a point behind something nearer
     arm_radius_m: float = 0.04  # the arm's front surface lies this much nearer than its axis
+    # the arm hangs from this much (of the height H) behind the body model's shoulder: the
+    # depth test costs an arm before the surface far more than one behind it, and a
+    # shoulder placed on the body model drew the hanging arm's flexion back (q1 p50 7.4
+    # deg on operators 3-8; 3.2 with 0.021, 7.4 again with 0.036)
+    shoulder_back_h: float = 0.021
     swivels: int = 12  # analytic proposals per frame
     proposal_fraction: float = 0.15
     seed: int = 0
@@ -201,6 +206,7 @@ class ArmParticleFilter:
             self.R_body = body_frame(self.orientation.update(frame, head_world))
         shoulder, H = shoulder_from_head(np.asarray(head_world, float), self.floor_z, self.R_body,
                                          self.side)
+        shoulder = shoulder - c.shoulder_back_h * H * self.R_body[:, 0]
         hand_obs = None if hand_world is None else np.asarray(hand_world, float)
         n = c.n_particles
         if self.particles is None:

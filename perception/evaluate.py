@@ -32,7 +32,7 @@ NOISES_MM = (0.0, 5.0, 10.0)
 class EvalConfig:
     """Sizes of the evaluation."""
 
-    frames_per_run: int = 150
+    frames_per_run: int = 400
     train_operators: int = 16
     train_frames_per_operator: int = 24
     test_operator_start: int = 1000

@@ -273,13 +273,23 @@ class HandTracker:
             keep_c[int(np.bincount(comp_col[torso_col]).argmax())] = True
             if np.any(band_n & keep_c[comp_col]):
                 head_band = band_n & keep_c[comp_col]
+        # a forearm or fist raised beside the head lies in that band too and rises above
+        # the head: the head is the part of the band a disc wider than a fist fits in
+        # (a 2-D opening of the body mask)
+        core = head_band & self._wide_parts(body2d, graph, band_n, stride, frame)[gr, gc]
+        if np.any(core):
+            head_band = core
         top = min(top, float(h_nodes[head_band].max()))
-        # the head point: a band node 8 cm below that top (the arm tracker's body offsets
-        # are measured from where this puts it)
-        cand = np.nonzero(band_n & (h_nodes > top - 0.12) & (h_nodes <= top))[0]
+        # the head point: 8 cm below that top, in the middle of the head's slice there (the
+        # node nearest the slice's mean; any node of the slice put it up to 8 cm to a side);
+        # the arm tracker's body offsets are measured from where this puts it
+        cand = np.nonzero(head_band & (np.abs(h_nodes - (top - 0.08)) < 0.02))[0]
+        if len(cand) == 0:
+            cand = np.nonzero(band_n & (h_nodes > top - 0.12) & (h_nodes <= top))[0]
         if len(cand) == 0:
             return _empty(ms)
-        head = int(cand[np.argmin(np.abs(h_nodes[cand] - (top - 0.08)))])
+        slice_p = graph.points[cand]
+        head = int(cand[np.argmin(np.sum((slice_p - slice_p.mean(axis=0)) ** 2, axis=1))])
         head_p = graph.points[head]
         source, offset = head, 0.0
         if comp[head] != main_c:
@@ -439,6 +449,22 @@ class HandTracker:
         d = np.minimum(np.sum((pts - (base + off)) ** 2, axis=1),
                        np.sum((pts - (base - off)) ** 2, axis=1))
         return int(nodes[np.argmax(d)])
+
+    @staticmethod
+    def _wide_parts(body2d: np.ndarray, graph: BodyGraph, band_n: np.ndarray, stride: int,
+                    frame: DepthFrame, radius_m: float = 0.06) -> np.ndarray:
+        """The grid cells of the body that a disc of `radius_m` fits in around them.
+
+        A head is 19-24 cm across; a fist 8-9 cm thick, a palm 8-10 cm, a forearm
+        at most 10 cm: a 12 cm disc keeps the head and drops the limbs beside it.
+        The disc's size in cells is taken at the band's median depth.
+        """
+        z = float(ik.masked_median(graph.points[:, 2], band_n))
+        k = int(round(radius_m * frame.intrinsics.fx / (stride * max(z, 0.3))))
+        if k < 1:
+            return body2d
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+        return cv2.morphologyEx(body2d.view(np.uint8), cv2.MORPH_OPEN, disc) > 0
 
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal); kept while pose and facing hold."""

@@ -51,3 +51,33 @@ def test_the_orientation_hmm_follows_a_turning_operator_and_the_arm_with_it():
     assert np.median(turn) > 15.0  # what the facing-camera assumption is off by
     hmm, facing = angle_errors_deg([seq], "q_pf_hmm"), angle_errors_deg([seq], "q_pf")
     assert hmm["q1"]["p50"] < facing["q1"]["p50"], (hmm, facing)
+
+
+def test_the_filters_first_frames_are_no_pose_and_are_not_classified(five_state_model):
+    """A filter (re)starts with particles spread over the joint ranges: its first
+    estimates are far from the arm (a waving pose came out of them in a teleop run), so
+    `ArmGestures` reports idle until `warmup_frames` have passed."""
+    from perception.arm_gestures import ArmGestures
+    from perception.gesture_motion import REST
+    from perception.human import Anthropometry, ArmPose, BodyPose, Operator
+    from perception.scene import FLOOR_Z, Camera, SceneConfig, SceneRenderer
+    from perception.scripts import OPERATOR_X
+    from perception.tracker import HandTracker
+
+    op = Operator(Anthropometry())
+    cam = Camera.front("224x171", operator_x=OPERATOR_X)
+    ren, tr = SceneRenderer(cam, SceneConfig()), HandTracker()
+    pose = BodyPose(np.array([OPERATOR_X, 0.0, FLOOR_Z]), np.pi, 0.0, ArmPose(REST.copy()),
+                    ArmPose(REST.copy()))
+    g = ArmGestures(five_state_model)
+    errs = []
+    for k in range(g.config.warmup_frames + 3):
+        rf = ren.render(op, pose, rng=np.random.default_rng(k))
+        res = tr.update(rf.frame)
+        out = g.update(rf.frame, res.head_world, {"right": res.hands["right"].p_world
+                                                  if res.hands["right"].detected else None})
+        errs.append(np.degrees(np.abs(out["right"].q - REST)).max())
+        if k < g.config.warmup_frames:
+            assert out["right"].state == "idle" and out["right"].raw_state == "idle"
+    assert errs[0] > 20.0  # the first estimate: the mean of particles drawn anywhere
+    assert g.frames["right"] == g.config.warmup_frames + 3

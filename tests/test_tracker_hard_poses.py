@@ -1,8 +1,8 @@
 """Poses the front-view tracker got wrong, each checked against the renderer's truth.
 
 The poses come from misses of `gesturearm eval perception`'s random operators;
-with the tracker before these fixes each one put a hand on a forearm, 24-31 cm
-from the truth.
+with the tracker before these fixes each one put a hand on a forearm or the
+chest, 24-31 cm from the truth.
 """
 
 from __future__ import annotations
@@ -29,6 +29,11 @@ def _scene(body, xy, heading_deg, yaw_deg, left, right, seed=0):
     return rf, op, pose
 
 
+def _head_centre(op, pose):
+    prims, _, labels = op.primitives(pose)
+    return next(p.c for p, lab in zip(prims, labels) if lab == "head")
+
+
 def _errors(rf, res):
     """Per true hand, the distance [m] to the nearest reported hand; and the reported hands
     more than 10 cm from both true ones."""
@@ -37,6 +42,18 @@ def _errors(rf, res):
            for s, gt in rf.hands.items()}
     false = [p for p in found if min(np.linalg.norm(p - gt.centre) for gt in rf.hands.values()) > 0.10]
     return err, false
+
+
+def test_a_fist_raised_beside_the_head_is_not_taken_for_the_head():
+    # left arm up beside the head, fist above it: the head's top used to be the fist's,
+    # and the head point on the forearm put the other hand on the chest
+    rf, op, pose = _scene((1.629, 1.007, 1.02, 1.062), (2.444, -0.02), 149.2, -5.3,
+                          ([108, 33, -23, 93], -87, "fist"), ([74, 5, -13, 70], 76, "fist"))
+    res = HandTracker().update(rf.frame)
+    # the head point is on the face: about one head radius (0.062 H = 10 cm) from its centre
+    assert np.linalg.norm(res.head_world - _head_centre(op, pose)) < 0.15
+    err, false = _errors(rf, res)
+    assert rf.in_view("left") and err["left"] < 0.05 and not false
 
 
 @pytest.mark.parametrize("seed", [0, 1])
