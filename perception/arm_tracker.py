@@ -66,6 +66,11 @@ class ArmTrackerConfig:
     # shoulder placed on the body model drew the hanging arm's flexion back (q1 p50 7.4
     # deg on operators 3-8; 3.2 with 0.021, 7.4 again with 0.036)
     shoulder_back_h: float = 0.021
+    # each particle also carries the operator's arm length over the body model's (arms vary
+    # by +-6 %, shoulders by +-10 %): a straight arm's hand 3-4 cm nearer than the model's
+    # reach otherwise bends the elbow 40-50 deg. Drawn in this range, a small walk per frame.
+    arm_scale_range: tuple[float, float] = (0.9, 1.08)
+    arm_scale_step: float = 0.003
     swivels: int = 12  # analytic proposals per frame
     proposal_fraction: float = 0.15
     seed: int = 0
@@ -102,9 +107,11 @@ def _batch_rot(q: np.ndarray) -> np.ndarray:
     return Ry @ Rx @ Rz
 
 
-def arm_points(q: np.ndarray, shoulder: np.ndarray, R_body: np.ndarray, H: float,
+def arm_points(q: np.ndarray, shoulder: np.ndarray, R_body: np.ndarray, H,
                side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(elbow, wrist, hand centre), each (n, 3) world, of n poses (q in the model's convention)."""
+    """(elbow, wrist, hand centre), each (n, 3) world, of n poses (q in the model's convention);
+    `H` [m] the height the segment lengths scale with, one or (n, 1), one per pose.
+    """
     sy = 1.0 if side == "left" else -1.0
     qm = q * np.array([1.0, sy, sy, 1.0])
     R = _batch_rot(qm)
@@ -133,6 +140,7 @@ class ArmParticleFilter:
         """Forget the particles: the next frame starts a new track."""
         self.particles: np.ndarray | None = None
         self.weights: np.ndarray | None = None
+        self.scales: np.ndarray | None = None  # (n,) each particle's arm length / the model's
 
     # -- proposals ---------------------------------------------------------------------------
     def _analytic(self, shoulder: np.ndarray, hand: np.ndarray, H: float) -> np.ndarray:
@@ -163,7 +171,8 @@ class ArmParticleFilter:
     def _log_likelihood(self, q: np.ndarray, frame: DepthFrame, shoulder: np.ndarray, H: float,
                         hand_obs: np.ndarray | None) -> np.ndarray:
         c = self.config
-        elbow, wrist, hand = arm_points(q, shoulder, self.R_body, H, self.side)
+        elbow, wrist, hand = arm_points(q, shoulder, self.R_body, H * self.scales[:, None],
+                                        self.side)
         ll = np.zeros(len(q))
         if hand_obs is not None:  # heavy-tailed: a wrong hand detection costs at most hand_outlier
             d2 = np.sum((hand - hand_obs) ** 2, axis=1) / c.hand_sigma_m ** 2
@@ -209,13 +218,17 @@ class ArmParticleFilter:
         shoulder = shoulder - c.shoulder_back_h * H * self.R_body[:, 0]
         hand_obs = None if hand_world is None else np.asarray(hand_world, float)
         n = c.n_particles
+        lo, hi = c.arm_scale_range
         if self.particles is None:
             self.particles = self.rng.uniform(Q_MIN, Q_MAX, (n, 4))
             self.weights = np.full(n, 1.0 / n)
+            self.scales = self.rng.uniform(lo, hi, n)
         else:
             self.particles = self.particles + self.rng.standard_normal((n, 4)) * np.array(c.step_rad)
+            self.scales = np.clip(self.scales + self.rng.standard_normal(n) * c.arm_scale_step,
+                                  lo, hi)
         if hand_obs is not None:
-            prop = self._analytic(shoulder, hand_obs, H)
+            prop = self._analytic(shoulder, hand_obs, H * float(self.weights @ self.scales))
             m = min(int(c.proposal_fraction * n), len(prop) * 3)
             if m:
                 idx = self.rng.choice(n, m, replace=False)
@@ -228,10 +241,12 @@ class ArmParticleFilter:
         w /= w.sum()
         ess = 1.0 / float(np.sum(w * w))
         q = w @ self.particles
+        H_arm = H * float(w @ self.scales)  # the height the arm's lengths are seen at
         self.weights = w
         if ess < n / 2:
             pos = (self.rng.random() + np.arange(n)) / n
-            self.particles = self.particles[np.minimum(np.searchsorted(np.cumsum(w), pos), n - 1)]
+            keep = np.minimum(np.searchsorted(np.cumsum(w), pos), n - 1)
+            self.particles, self.scales = self.particles[keep], self.scales[keep]
             self.weights = np.full(n, 1.0 / n)
-        elbow, _, hand = arm_points(q[None], shoulder, self.R_body, H, self.side)
-        return ArmEstimate(q, shoulder, elbow[0], hand[0], ess, H)
+        elbow, _, hand = arm_points(q[None], shoulder, self.R_body, H_arm, self.side)
+        return ArmEstimate(q, shoulder, elbow[0], hand[0], ess, H_arm)

@@ -34,7 +34,7 @@ def _use_shipped() -> bool:
     return os.environ.get("GESTUREARM_SHIPPED_MODELS", "1") != "0"
 
 
-FIVE_STATE_VERSION = 3  # bump when the training data or the classifier's inputs change
+FIVE_STATE_VERSION = 4  # bump when the training data or the classifier's inputs change
 
 
 def model_file(name: str) -> str:

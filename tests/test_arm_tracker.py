@@ -81,3 +81,21 @@ def test_the_filters_first_frames_are_no_pose_and_are_not_classified(five_state_
             assert out["right"].state == "idle" and out["right"].raw_state == "idle"
     assert errs[0] > 20.0  # the first estimate: the mean of particles drawn anywhere
     assert g.frames["right"] == g.config.warmup_frames + 3
+
+
+def test_the_filter_learns_a_short_arm_and_keeps_a_pointing_arm_straight():
+    """Operator 500's arms are 3 % shorter and shoulders 9 % narrower than the body model's:
+    a straight arm pointing aside ends 3-4 cm nearer than the model's reach, which a
+    filter with the model's lengths explains with a bent elbow. Each particle's own arm
+    length removes that (truth: the renderer's elbow angle)."""
+    from perception.arm_tracker import ArmTrackerConfig
+    from perception.gesture_motion import STATES
+
+    def elbow_err(cfg):
+        seq = depth_gesture_sequence(500, n_gestures=3, pf=cfg)
+        pt = seq.labels == STATES.index("pointing")
+        return np.degrees(np.median(np.abs(seq.q_pf[pt, 3] - seq.q_true[pt, 3])))
+
+    fixed = elbow_err(ArmTrackerConfig(seed=500, arm_scale_range=(1.0, 1.0)))
+    learnt = elbow_err(ArmTrackerConfig(seed=500))
+    assert learnt < 5.0 and fixed > 2 * learnt, (learnt, fixed)
