@@ -8,9 +8,11 @@ tracker already has decide which are the head and the two hands. Distances [m].
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from perception import graph_kernels as gk
+from perception import image_kernels as ik
 
 HAND_REACH_M = 0.28  # [m] searched along a branch from its tip: the hand and some forearm
 TERMINAL_M, TERMINAL_RISE_M = 0.25, 0.10  # [m] see `terminal`
@@ -52,3 +54,78 @@ def same_limb(a, b, d_tips: np.ndarray, row: dict[int, int]) -> bool:
     if a.tip_node not in row or b.tip_node not in row:
         return False
     return bool(d_tips[row[b.tip_node], a.tip_node] < HAND_REACH_M)
+
+
+def head_part(graph, band_n: np.ndarray, body: np.ndarray, body2d: np.ndarray, lat: np.ndarray,
+              lat_mid: float, h_nodes: np.ndarray, mid_rows_n: np.ndarray, stride: int,
+              fx: float, column_m: float, column_min_m: float) -> np.ndarray:
+    """The nodes of the head band (`band_n`: near the body's lateral middle) that are head.
+
+    A hand raised above the head is the body's top too, but the graph reaches it only
+    through the shoulder: the head is on the part of a narrow central column (head, neck,
+    torso; +-`column_m`) that holds most of the torso (`mid_rows_n`: nodes in the middle
+    third of the body's rows), or on a part as tall as `column_min_m` and as wide as a
+    head and neck (a forearm across the chest cuts the column in two; a hand above the
+    head is a narrow piece of it). A forearm or fist raised beside the head lies in the
+    band too and rises above the head: of that, the head is the part a 12 cm disc fits in
+    (`wide_parts`). `body2d` is the grid's body mask, `body` its value per node.
+    """
+    head_band = band_n
+    column = body & (np.abs(lat - lat_mid) < column_m)
+    n_col, comp_col = graph.components(column)
+    torso_col = column & mid_rows_n
+    if n_col and np.any(torso_col):
+        keep_c = head_like(comp_col, n_col, h_nodes, lat, column_min_m, 1.7 * column_m)
+        keep_c[int(np.bincount(comp_col[torso_col]).argmax())] = True
+        if np.any(band_n & keep_c[comp_col]):
+            head_band = band_n & keep_c[comp_col]
+    gr, gc = graph.rows // stride, graph.cols // stride
+    core = head_band & wide_parts(body2d, graph.points, band_n, stride, fx)[gr, gc]
+    return core if np.any(core) else head_band
+
+
+def head_node(points: np.ndarray, head_band: np.ndarray, band_n: np.ndarray,
+              h_nodes: np.ndarray, top: float) -> int | None:
+    """The head point: 8 cm below the head's `top` [m], the node nearest the middle of the
+    head's slice there (any node of the slice put it up to 8 cm to a side); else any band
+    node in the 12 cm below the top; None without one. The arm tracker's body offsets are
+    measured from where this puts it.
+    """
+    cand = np.nonzero(head_band & (np.abs(h_nodes - (top - 0.08)) < 0.02))[0]
+    if len(cand) == 0:
+        cand = np.nonzero(band_n & (h_nodes > top - 0.12) & (h_nodes <= top))[0]
+    if len(cand) == 0:
+        return None
+    slice_p = points[cand]
+    return int(cand[np.argmin(np.sum((slice_p - slice_p.mean(axis=0)) ** 2, axis=1))])
+
+
+def wide_parts(body2d: np.ndarray, points: np.ndarray, band_n: np.ndarray, stride: int,
+               fx: float, radius_m: float = 0.06) -> np.ndarray:
+    """The grid cells of the body that a disc of `radius_m` fits in around them.
+
+    A head is 19-24 cm across; a fist 8-9 cm thick, a palm 8-10 cm, a forearm at most
+    10 cm: a 12 cm disc keeps the head and drops the limbs beside it (a 2-D opening of
+    the body mask). The disc's size in cells is taken at the band's median depth.
+    """
+    z = float(ik.masked_median(points[:, 2], band_n))
+    k = int(round(radius_m * fx / (stride * max(z, 0.3))))
+    if k < 1:
+        return body2d
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+    return cv2.morphologyEx(body2d.view(np.uint8), cv2.MORPH_OPEN, disc) > 0
+
+
+def far_end(pts: np.ndarray, nodes: np.ndarray, head_p: np.ndarray, up: np.ndarray,
+            right: np.ndarray, height: float) -> int:
+    """The hand of a part cut off from the body: of `nodes` (points `pts`, camera frame),
+    the one farthest from both shoulders, 0.12 `height` below the head point and 0.13 to
+    each side. A forearm raised before an upper arm that points at the camera is cut off
+    by the depth jump along the upper arm; its nearest point is then the elbow, not the
+    hand.
+    """
+    base = head_p - 0.12 * height * up
+    off = 0.13 * height * right
+    d = np.minimum(np.sum((pts - (base + off)) ** 2, axis=1),
+                   np.sum((pts - (base - off)) ** 2, axis=1))
+    return int(nodes[np.argmax(d)])

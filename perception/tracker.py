@@ -31,7 +31,15 @@ from perception import hand_kernels as hk
 from perception import image_kernels as ik
 from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
-from perception.hand_choice import HAND_REACH_M, head_like, runs_along, same_limb, terminal
+from perception.hand_choice import (
+    HAND_REACH_M,
+    far_end,
+    head_node,
+    head_part,
+    runs_along,
+    same_limb,
+    terminal,
+)
 
 
 @dataclass
@@ -258,38 +266,14 @@ class HandTracker:
         band_n &= sizes[comp] >= 15
         if not np.any(band_n):
             return _empty(ms)
-        # a hand raised above the head is the body's top too, but the graph reaches it only
-        # through the shoulder: the top is the highest of the band's nodes on the part of a
-        # narrow central column (head, neck, torso) that holds most of the torso, or on a
-        # part as tall and wide as a head and neck (a forearm across the chest cuts the
-        # column in two; a hand above the head is a narrow piece of it)
-        head_band = band_n
-        column = body & (np.abs(lat - lat_mid) < cfg.column_m)
-        n_col, comp_col = graph.components(column)
-        torso_col = column & mid_rows[gr, gc]
-        if n_col and np.any(torso_col):
-            keep_c = head_like(comp_col, n_col, h_nodes, lat, cfg.column_min_m,
-                               1.7 * cfg.column_m)
-            keep_c[int(np.bincount(comp_col[torso_col]).argmax())] = True
-            if np.any(band_n & keep_c[comp_col]):
-                head_band = band_n & keep_c[comp_col]
-        # a forearm or fist raised beside the head lies in that band too and rises above
-        # the head: the head is the part of the band a disc wider than a fist fits in
-        # (a 2-D opening of the body mask)
-        core = head_band & self._wide_parts(body2d, graph, band_n, stride, frame)[gr, gc]
-        if np.any(core):
-            head_band = core
+        # the head's part of the band (not a hand raised above or beside the head), its top,
+        # and the head point 8 cm below it (`hand_choice.head_part`, `head_node`)
+        head_band = head_part(graph, band_n, body, body2d, lat, lat_mid, h_nodes, mid_rows[gr, gc],
+                              stride, frame.intrinsics.fx, cfg.column_m, cfg.column_min_m)
         top = min(top, float(h_nodes[head_band].max()))
-        # the head point: 8 cm below that top, in the middle of the head's slice there (the
-        # node nearest the slice's mean; any node of the slice put it up to 8 cm to a side);
-        # the arm tracker's body offsets are measured from where this puts it
-        cand = np.nonzero(head_band & (np.abs(h_nodes - (top - 0.08)) < 0.02))[0]
-        if len(cand) == 0:
-            cand = np.nonzero(band_n & (h_nodes > top - 0.12) & (h_nodes <= top))[0]
-        if len(cand) == 0:
+        head = head_node(graph.points, head_band, band_n, h_nodes, top)
+        if head is None:
             return _empty(ms)
-        slice_p = graph.points[cand]
-        head = int(cand[np.argmin(np.sum((slice_p - slice_p.mean(axis=0)) ** 2, axis=1))])
         head_p = graph.points[head]
         source, offset = head, 0.0
         if comp[head] != main_c:
@@ -372,8 +356,8 @@ class HandTracker:
                 near_px = cv2.dilate(near_px, np.ones((3 * stride + 1,) * 2, np.uint8)) > 0
                 tip = int(nodes[np.argmin(graph.points[nodes, 2])])
                 if not np.any(np.isfinite(d_head[nodes])):
-                    tip = self._far_end(graph.points[nodes], nodes, head_p, up, lateral_axis,
-                                        top if frame.frame_id != "camera" else 1.75)
+                    tip = far_end(graph.points[nodes], nodes, head_p, up, lateral_axis,
+                                  top if frame.frame_id != "camera" else 1.75)
                 overlapping = [h for h in candidates if np.any(near_px[h.pixels])]
                 if np.isfinite(d_head[tip]) and any(
                         h.d_head >= d_head[tip] - 0.05 for h in overlapping):
@@ -434,37 +418,6 @@ class HandTracker:
         ms["total"] = (time.perf_counter() - t0) * 1e3
         head_w = frame.to_world(head_p)
         return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
-
-    @staticmethod
-    def _far_end(pts: np.ndarray, nodes: np.ndarray, head_p: np.ndarray, up: np.ndarray,
-                 right: np.ndarray, height: float) -> int:
-        """The hand of a part cut off from the body: its node farthest from both shoulders.
-
-        A forearm raised before an upper arm that points at the camera is cut off by
-        the depth jump along the upper arm; its nearest point is then the elbow, not the
-        hand. Shoulders 0.12 H below the head point and 0.13 H to each side.
-        """
-        base = head_p - 0.12 * height * up
-        off = 0.13 * height * right
-        d = np.minimum(np.sum((pts - (base + off)) ** 2, axis=1),
-                       np.sum((pts - (base - off)) ** 2, axis=1))
-        return int(nodes[np.argmax(d)])
-
-    @staticmethod
-    def _wide_parts(body2d: np.ndarray, graph: BodyGraph, band_n: np.ndarray, stride: int,
-                    frame: DepthFrame, radius_m: float = 0.06) -> np.ndarray:
-        """The grid cells of the body that a disc of `radius_m` fits in around them.
-
-        A head is 19-24 cm across; a fist 8-9 cm thick, a palm 8-10 cm, a forearm
-        at most 10 cm: a 12 cm disc keeps the head and drops the limbs beside it.
-        The disc's size in cells is taken at the band's median depth.
-        """
-        z = float(ik.masked_median(graph.points[:, 2], band_n))
-        k = int(round(radius_m * frame.intrinsics.fx / (stride * max(z, 0.3))))
-        if k < 1:
-            return body2d
-        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
-        return cv2.morphologyEx(body2d.view(np.uint8), cv2.MORPH_OPEN, disc) > 0
 
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal); kept while pose and facing hold."""
