@@ -2,8 +2,11 @@
 
 Each particle is one arm pose q = (q1 flexion, q2 abduction, q3 rotation, q4
 elbow) of the body model (`perception.human.arm_dh`), hung from the shoulder
-that `arm_from_depth.shoulder_from_head` places below the tracked head, with
-the segment lengths of an operator of the height the head is seen at. A
+that `arm_from_depth.shoulder_from_head` places below the tracked head
+(`shoulder_back_h` deeper), with the segment lengths of an operator of the
+height the head is seen at times the particle's own arm scale (arms and
+shoulders vary by +-6-10 % around the model's; the scale walks slowly and is
+resampled with the pose, so the filter learns the operator's). A
 frame's likelihood of a particle has two parts, as in the seed:
 
 - the hand: its forward-kinematics hand centre near the tracked hand centre
