@@ -15,6 +15,11 @@ Per frame (`HandTracker.update`):
    direction from the geodesic route, and the head->hand route sampled at 6
    points;
 5. left/right: nearest to the previous hands, else by the operator's side.
+
+Steps 1-2 are `HandTracker._body_view`; the search for hands among the body's
+branch ends and the parts held out before it, and the choice of one per limb,
+are `perception.hand_search`; the tests that tell head, hands and elbows apart
+are `perception.hand_choice`.
 """
 
 from __future__ import annotations
@@ -26,20 +31,12 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from perception import graph_kernels as gk
 from perception import hand_kernels as hk
 from perception import image_kernels as ik
 from perception.frame import DepthFrame
-from perception.geodesic import BodyGraph, build_graph, local_maxima, path_to, sample_route
-from perception.hand_choice import (
-    HAND_REACH_M,
-    far_end,
-    head_node,
-    head_part,
-    runs_along,
-    same_limb,
-    terminal,
-)
+from perception.geodesic import BodyGraph, build_graph, local_maxima
+from perception.hand_choice import HAND_REACH_M, head_node, head_part
+from perception.hand_search import BodyView, branch_hands, choose, near_hands
 
 
 @dataclass
@@ -204,12 +201,63 @@ class HandTracker:
         depth_s, fg = self._foreground(frame, median, raw)
         t1 = time.perf_counter()
         ms["foreground"] = (t1 - t0) * 1e3
-        n_fg = int(np.count_nonzero(fg))
-        if n_fg < 50:
-            return _empty(ms)
-        stride = max(1, int(np.ceil(np.sqrt(n_fg / cfg.target_nodes))))
         up = frame.up_camera
         lateral_axis = self._lateral_axis(frame, up)
+        view = self._body_view(frame, depth_s, fg, up, lateral_axis, ms, t1)
+        if view is None:
+            return _empty(ms)
+        t3 = time.perf_counter()
+        # extremities: local maxima of the distance from the head (no neighbour farther),
+        # at least `min_branch_m` out, thinned so that none lies within 0.2 m (geodesic)
+        # of a farther one. Two Dijkstra calls in all, whatever the number of branches.
+        graph = view.graph
+        extremities = local_maxima(graph, view.d_head, cfg.min_branch_m, max_n=cfg.max_extremities)
+        t4 = time.perf_counter()
+        ms["extremities"] = (t4 - t3) * 1e3
+        with_floor = frame.frame_id != "camera"
+        hand_len = 0.108 * (view.top + 0.03) if with_floor else 0.19
+
+        def grow(tip, allowed, connected, need_elongated, d_tip):
+            hand = self._hand_from_tip(frame, graph, tip, raw, allowed, connected, hand_len,
+                                       need_elongated, d_tip)
+            return hand, self._why
+
+        self.debug = []  # why each candidate was kept or not (diagnostics)
+        # distances from every extremity, each search bounded to a hand's reach
+        d_tips = (graph.distance_rows(extremities, limit=HAND_REACH_M + 0.01) if extremities
+                  else np.empty((0, graph.n)))
+        ext_row = {e: i for i, e in enumerate(extremities)}
+        candidates, cut_arm = branch_hands(view, extremities, d_tips, ext_row, grow, self.debug)
+        candidates = near_hands(view, candidates, cut_arm, grow, self.debug, frame.depth.shape,
+                                cfg.near_margin_m, up, lateral_axis,
+                                view.top if with_floor else 1.75)
+        t5 = time.perf_counter()
+        ms["hands"] = (t5 - t4) * 1e3
+        hands = self._associate(frame, choose(candidates, d_tips, ext_row, cfg)[:2], view.head_p,
+                                lateral_axis)
+        for hand in hands.values():
+            if hand.detected:
+                hand.p_world = frame.to_world(hand.p_camera)
+                hand.R_world = (frame.T_world_camera[:3, :3] @ hand.R_camera
+                                if with_floor else hand.R_camera)
+                hand.route = (hand.route - view.head_p) @ (frame.T_world_camera[:3, :3].T
+                                                           if with_floor else np.eye(3))
+        ms["associate"] = (time.perf_counter() - t5) * 1e3
+        ms["total"] = (time.perf_counter() - t0) * 1e3
+        head_w = frame.to_world(view.head_p)
+        return TrackResult(hands, head_w, int(np.count_nonzero(view.body)) * view.stride ** 2,
+                           ms, True)
+
+    def _body_view(self, frame: DepthFrame, depth_s: np.ndarray, fg: np.ndarray, up: np.ndarray,
+                   lateral_axis: np.ndarray, ms: dict[str, float], t1: float) -> BodyView | None:
+        """Steps 1-2 past the foreground: the body graph, the head and the geodesic distances
+        from it (None: no person, or too little of one). Adds the stages' ms.
+        """
+        cfg = self.config
+        n_fg = int(np.count_nonzero(fg))
+        if n_fg < 50:
+            return None
+        stride = max(1, int(np.ceil(np.sqrt(n_fg / cfg.target_nodes))))
         # per grid cell: its point, its height above the floor (up to the camera's, for a
         # frame without a world pose) and its coordinate along the operator's right
         h_off = frame.T_world_camera[2, 3] - cfg.floor_z_m if frame.frame_id != "camera" else 0.0
@@ -220,11 +268,10 @@ class HandTracker:
         # point near its lateral middle
         n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
         if n_lab < 2:
-            return _empty(ms)
-        body_lab = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        body2d = lab == body_lab
+            return None
+        body2d = lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
         if np.count_nonzero(body2d) < 30:
-            return _empty(ms)
+            return None
         rows_b = np.nonzero(body2d.any(axis=1))[0]
         r0, r1 = rows_b[0], rows_b[-1]
         mid_rows = body2d.copy()  # the middle third of the body's image rows: the torso
@@ -248,11 +295,9 @@ class HandTracker:
         t2 = time.perf_counter()
         ms["graph"] = (t2 - t1) * 1e3
         if graph.n < 30:
-            return _empty(ms)
+            return None
         gr, gc = graph.rows // stride, graph.cols // stride
-        h_nodes = height[gr, gc]
-        lat = lat_grid[gr, gc]
-        body = body2d[gr, gc]
+        h_nodes, lat, body = height[gr, gc], lat_grid[gr, gc], body2d[gr, gc]
         band_n = body & (np.abs(lat - lat_mid) < cfg.head_band_m)
         if not np.any(band_n):
             band_n = body
@@ -265,7 +310,7 @@ class HandTracker:
         main_c = int(np.bincount(comp[body]).argmax()) if np.any(body) else 0
         band_n &= sizes[comp] >= 15
         if not np.any(band_n):
-            return _empty(ms)
+            return None
         # the head's part of the band (not a hand raised above or beside the head), its top,
         # and the head point 8 cm below it (`hand_choice.head_part`, `head_node`)
         head_band = head_part(graph, band_n, body, body2d, lat, lat_mid, h_nodes, mid_rows[gr, gc],
@@ -273,7 +318,7 @@ class HandTracker:
         top = min(top, float(h_nodes[head_band].max()))
         head = head_node(graph.points, head_band, band_n, h_nodes, top)
         if head is None:
-            return _empty(ms)
+            return None
         head_p = graph.points[head]
         source, offset = head, 0.0
         if comp[head] != main_c:
@@ -281,143 +326,10 @@ class HandTracker:
             j = int(np.argmin(np.linalg.norm(graph.points[main_nodes] - head_p, axis=1)))
             source = int(main_nodes[j])
             offset = float(np.linalg.norm(graph.points[source] - head_p))
-        keep = np.ones(graph.n, bool)
         d_head, pred, _ = graph.distances(source, return_predecessors=True)
-        d_head = d_head + offset
-        t3 = time.perf_counter()
-        ms["dijkstra_head"] = (t3 - t2) * 1e3
-        # extremities: local maxima of the distance from the head (no neighbour farther),
-        # at least `min_branch_m` out, thinned so that none lies within 0.2 m (geodesic)
-        # of a farther one. Two Dijkstra calls in all, whatever the number of branches.
-        extremities = local_maxima(graph, d_head, cfg.min_branch_m, max_n=cfg.max_extremities)
-        t4 = time.perf_counter()
-        ms["extremities"] = (t4 - t3) * 1e3
-        candidates = []
-        limb = np.empty((0, 3))  # surface points along accepted hands' routes
-        cut_arm = np.zeros(graph.n, bool)  # the routes to arms the image border cuts
-        hand_len = 0.108 * (top + 0.03) if frame.frame_id != "camera" else 0.19
-        self.debug = []  # why each candidate was kept or not (diagnostics, see `_why`)
-        # distances from every extremity, each search bounded to a hand's reach
-        d_tips = (graph.distance_rows(extremities, limit=HAND_REACH_M + 0.01) if extremities
-                  else np.empty((0, graph.n)))
-        ext_row = {e: i for i, e in enumerate(extremities)}
-        for e in sorted(extremities, key=lambda n: -d_head[n]):
-            if cut_h is not None and h_nodes[e] < 0.5 * top and abs(lat[e] - lat_mid) < 0.11 * top:
-                self.debug.append(("leg", e))
-                continue  # a leg, seen down to where the image or the cut ends it
-            if cut_h is not None and h_nodes[e] < cut_h + 0.06:
-                self.debug.append(("leg", e))
-                continue  # a leg stump at the cut
-            path = path_to(pred, e)
-            if len(limb) and (gk.nearest_sq_distance(limb, graph.points[e]) < 0.07 ** 2
-                              or runs_along(limb, graph.points[path], d_head[path],
-                                             float(d_head[e]))):
-                self.debug.append(("on_limb", e))
-                continue  # on the way to a hand already found (an elbow)
-            cand_hand = self._hand_from_tip(frame, graph, e, raw, keep, True, hand_len,
-                                            d_tip=d_tips[ext_row[e]])
-            if cand_hand is not None:
-                cand_hand.d_head = float(d_head[e])
-                cand_hand.terminal = terminal(d_tips[ext_row[e]], d_head, float(d_head[e]))
-                cand_hand.tip_node = e
-            self.debug.append(("hand" if cand_hand is not None else "not_hand", e,
-                               float(d_head[e]), getattr(self, "_why", "")))
-            if cand_hand is None and getattr(self, "_why", "") == "cut by the image border":
-                # an arm leaving the image: its hand is out of view, and the points along
-                # it (the elbow of a raised arm) are not hands either
-                limb = np.concatenate([limb, graph.points[path]])
-                cut_arm[path] = True
-            if cand_hand is not None:
-                limb = np.concatenate([limb, graph.points[path]])
-                chain = np.vstack([graph.points[path], head_p])  # tip ... source, head
-                cand_hand.route = sample_route(chain, np.arange(len(chain)), 6)
-                candidates.append(cand_hand)
-        # parts well in front of the torso (an arm reaching toward the camera, a hand before
-        # the chest): the geodesic route to them is cut or too short, so look for them by
-        # depth: connected regions nearer than the torso by `near_margin_m`, hand at the
-        # nearest point. Also blobs cut off from the body entirely.
-        torso_sel = body & (np.abs(lat - lat_mid) < 0.12) & (h_nodes < top - 0.30) \
-            & (h_nodes > top - 0.65)
-        torso_depth = float(ik.masked_median(graph.points[:, 2],
-                                             torso_sel if np.any(torso_sel) else body))
-        near_nodes = (graph.points[:, 2] < torso_depth - cfg.near_margin_m) & keep
-        gk.within(graph.points, head_p, 1.1, near_nodes)
-        if np.any(near_nodes):
-            n_near, lab_near = graph.components(near_nodes)
-            for c in range(n_near):
-                nodes = np.nonzero(lab_near == c)[0]
-                if len(nodes) < 4:
-                    continue
-                if np.any(cut_arm[nodes]):
-                    self.debug.append(("near_cut", len(nodes)))
-                    continue  # a raised arm whose hand the border cuts: no hand in view
-                near_px = np.zeros(frame.depth.shape, np.uint8)
-                near_px[graph.rows[nodes], graph.cols[nodes]] = 1
-                near_px = cv2.dilate(near_px, np.ones((3 * stride + 1,) * 2, np.uint8)) > 0
-                tip = int(nodes[np.argmin(graph.points[nodes, 2])])
-                if not np.any(np.isfinite(d_head[nodes])):
-                    tip = far_end(graph.points[nodes], nodes, head_p, up, lateral_axis,
-                                  top if frame.frame_id != "camera" else 1.75)
-                overlapping = [h for h in candidates if np.any(near_px[h.pixels])]
-                if np.isfinite(d_head[tip]) and any(
-                        h.d_head >= d_head[tip] - 0.05 for h in overlapping):
-                    continue  # a branch runs on beyond this part: its end is the hand
-                region = np.zeros(graph.n, bool)
-                region[nodes] = True
-                d_tip = graph.distances(tip, limit=HAND_REACH_M + 0.01)
-                cand_hand = self._hand_from_tip(frame, graph, tip, raw, region, False,
-                                                hand_len, need_elongated=False, d_tip=d_tip)
-                self.debug.append(("near_hand" if cand_hand is not None else "near_not_hand",
-                                   len(nodes), getattr(self, "_why", "")))
-                if cand_hand is None:
-                    continue
-                # a part touching one found before it in the image is the same arm (a fist
-                # held out and the strip of forearm behind it): the nearer to the camera stays
-                touching = [h for h in overlapping if h.priority]
-                if any(h.tip[2] <= cand_hand.tip[2] for h in touching):
-                    continue
-                # and branch candidates ending next to a part cut off before them are its stubs
-                gone = {id(h) for h in touching}
-                candidates = [h for h in candidates
-                              if id(h) not in gone and (h.priority or (
-                                  np.linalg.norm(h.p_camera - cand_hand.p_camera) > 0.10
-                                  and not np.any(near_px[h.pixels])))]
-                cand_hand.priority = 1
-                if np.isfinite(d_head[tip]):
-                    cand_hand.terminal = terminal(d_tip, d_head, float(d_head[tip]))
-                cand_hand.route = sample_route(np.vstack([head_p, cand_hand.p_camera]),
-                                               np.array([1, 0]))
-                candidates.append(cand_hand)
-        t5 = time.perf_counter()
-        ms["hands"] = (t5 - t4) * 1e3
-        # ends of the body first (`hand_choice.terminal`), then all but the smallest (under
-        # 20 cm^2: a far hand seen edge-on, or a stub), then blobs cut off before the body,
-        # then the hand-sized ones (a hand and the wrist with it are up to ~135 cm^2; most larger
-        # candidates are elbows, knees and forearms: 5 of 751 true hands against 106 of 310
-        # others over 150 cm^2 on the training operators), then by how far along the body
-        # they are (blobs before the body: nearest to the camera first, a fist held out
-        # before the strip of forearm behind it); one per limb
-        candidates.sort(key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
-                                       -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
-                                       h.tip[2] if h.priority else 0.0))
-        chosen: list[Hand] = []
-        for h in candidates:
-            if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10
-                   and not same_limb(h, c, d_tips, ext_row) for c in chosen):
-                chosen.append(h)
-        candidates = chosen
-        hands = self._associate(frame, candidates[:2], head_p, lateral_axis)
-        for hand in hands.values():
-            if hand.detected:
-                hand.p_world = frame.to_world(hand.p_camera)
-                hand.R_world = (frame.T_world_camera[:3, :3] @ hand.R_camera
-                                if frame.frame_id != "camera" else hand.R_camera)
-                hand.route = (hand.route - head_p) @ (frame.T_world_camera[:3, :3].T
-                                                      if frame.frame_id != "camera" else np.eye(3))
-        ms["associate"] = (time.perf_counter() - t5) * 1e3
-        ms["total"] = (time.perf_counter() - t0) * 1e3
-        head_w = frame.to_world(head_p)
-        return TrackResult(hands, head_w, int(np.count_nonzero(body)) * stride * stride, ms, True)
+        ms["dijkstra_head"] = (time.perf_counter() - t2) * 1e3
+        return BodyView(graph, stride, h_nodes, lat, body, lat_mid, top, cut_h, head_p,
+                        d_head + offset, pred, np.ones(graph.n, bool))
 
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal); kept while pose and facing hold."""
