@@ -16,17 +16,18 @@ import time
 
 
 def compile_kernels() -> float:
-    """Track one rendered front-view frame and make the posture features of a crop, which
-    calls every kernel with the argument types of live use (a cache hit when compiled
-    before). Returns the seconds it took.
+    """Track one rendered front-view frame, make the posture features of a crop and walk a
+    one-leaf forest (`tree_kernels`), which calls every kernel with the argument types of
+    live use (a cache hit when compiled before). Returns the seconds it took.
     """
     import numpy as np
 
     from perception.datasets import operator
     from perception.poses import sample_front
-    from perception.posture import shape_features
+    from perception.posture_features import shape_features
     from perception.scene import SceneConfig, SceneRenderer
     from perception.tracker import HandTracker
+    from perception.tree_kernels import forest_predict
 
     t0 = time.perf_counter()
     rng = np.random.default_rng(0)
@@ -35,4 +36,7 @@ def compile_kernels() -> float:
     frame = SceneRenderer(s.camera, SceneConfig()).render(op, s.pose, rng=rng).frame
     HandTracker().update(frame)
     shape_features(np.pad(np.ones((12, 9), np.float32), 2))
+    one = np.zeros(1, np.int64)
+    forest_predict(np.zeros(1), np.array([[0.0, 0.0, -1.0, -1.0]]), one, one,
+                   np.zeros(1))  # the centre model's trees
     return time.perf_counter() - t0

@@ -1,4 +1,5 @@
-"""Synthetic data through the live pipeline: tracked hand crops with their true posture.
+"""Synthetic data through the live pipeline: tracked hand crops with their true posture
+and centre.
 
 Crops come from what the tracker segments in rendered, noisy frames (not from
 the renderer's masks), so a classifier trained on them sees what it will see
@@ -15,19 +16,21 @@ import numpy as np
 from perception.human import Anthropometry, Operator
 from perception.noise import TofNoise
 from perception.poses import sample_front
-from perception.posture import hand_crop
+from perception.posture_features import hand_crop
 from perception.scene import SceneConfig, SceneRenderer
-from perception.tracker import HandTracker
+from perception.tracker import Hand, HandTracker
 
 
 @dataclass(frozen=True)
 class CropSample:
-    """One tracked hand crop."""
+    """One tracked hand crop; with the tracker's hand and the true centre (camera frame)."""
 
     depth: np.ndarray
     amplitude: np.ndarray
     posture: str
     operator: int
+    hand: Hand | None = None
+    centre_camera: np.ndarray | None = None  # [m]
 
 
 def operator(index: int) -> Operator:
@@ -54,5 +57,7 @@ def tracked_crops(operators: list[int], frames_per_operator: int, resolution: st
                 best = min(rf.hands.values(), key=lambda t: np.linalg.norm(t.centre - p))
                 if np.linalg.norm(best.centre - p) > 0.06:
                     continue
+                T = rf.frame.T_world_camera
                 yield CropSample(hand_crop(rf.frame.depth, *hand.pixels),
-                                 hand_crop(rf.frame.amplitude, *hand.pixels), best.posture, op_i)
+                                 hand_crop(rf.frame.amplitude, *hand.pixels), best.posture, op_i,
+                                 hand, T[:3, :3].T @ (best.centre - T[:3, 3]))

@@ -1,9 +1,11 @@
 """`gesturearm eval perception`: tracking and posture on held-out synthetic operators.
 
-Posture classifiers (the seed's SIFT-BoW-SVM and ours) are trained on crops
-the tracker produced for training operators (numbers 0..n_train-1) over every
-resolution and noise level; every run then renders operators never used for
-training (numbers from 1000 on). A hand counts for the detection rate when it
+Posture classifiers (the seed's SIFT-BoW-SVM and ours) and the hand-centre model
+are trained on crops the tracker produced for training operators (numbers
+0..n_train-1) over every resolution and noise level; every run then renders
+operators never used for training (numbers from 1000 on). The centre error is
+reported for the learnt centre and, beside it, for the constant surface offset
+(`tracker.apply_surface_bias`) on the same hands. A hand counts for the detection rate when it
 lies wholly in the image and does not touch the torso (8 cm); hands closer to
 the torso are reported apart (the geodesic method's weak spot), and so are hands
 whose tip, wrist and centre lie in the image but part of which crosses its
@@ -12,20 +14,28 @@ border (the tracker refuses a blob cut by the border: its centre would be off).
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from perception.centre_model import CentreModel
 from perception.datasets import operator, tracked_crops
+from perception.model_cache import train_centre
 from perception.noise import TofNoise
 from perception.pipeline import Perception
 from perception.poses import sample_front, torso_distance
-from perception.posture import PostureClassifier, hand_crop
+from perception.posture import PostureClassifier
+from perception.posture_features import hand_crop
 from perception.scene import RESOLUTIONS, SceneConfig, SceneRenderer
+from perception.tracker import apply_surface_bias
 
 NOISES_MM = (0.0, 5.0, 10.0)
+# the seed's classifier on the amplitude crop; ours on the depth and amplitude crops, and on
+# the depth crop alone (what it does for a camera without an amplitude image)
+POSTURE_METHODS = ("sift_bow_svm", "ours", "ours_depth_only")
 
 
 @dataclass
@@ -33,7 +43,7 @@ class EvalConfig:
     """Sizes of the evaluation."""
 
     frames_per_run: int = 400
-    train_operators: int = 16
+    train_operators: int = 48
     train_frames_per_operator: int = 24
     test_operator_start: int = 1000
     test_operators: int = 30
@@ -52,8 +62,10 @@ def _noise(mm: float) -> TofNoise:
     return TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
 
 
-def train_posture(cfg: EvalConfig, progress=None) -> dict[str, PostureClassifier]:
-    """Both classifiers, trained on the same tracked crops of the training operators."""
+def train_models(cfg: EvalConfig, progress=None) -> tuple[dict[str, PostureClassifier], CentreModel]:
+    """Both posture classifiers and the centre model, trained on the same tracked crops of
+    the training operators.
+    """
     crops = []
     ops = list(range(cfg.train_operators))
     for res in cfg.resolutions:
@@ -64,8 +76,9 @@ def train_posture(cfg: EvalConfig, progress=None) -> dict[str, PostureClassifier
                 progress(f"training crops {res} {mm:g} mm: {len(crops)}")
     labels = [c.posture for c in crops]
     sift = PostureClassifier("sift_bow_svm").fit([c.amplitude for c in crops], labels)
-    ours = PostureClassifier("shape_svm").fit([c.depth for c in crops], labels)
-    return {"sift_bow_svm": sift, "ours": ours}
+    ours = PostureClassifier("shape_svm").fit([c.depth for c in crops], labels,
+                                              amplitudes=[c.amplitude for c in crops])
+    return {"sift_bow_svm": sift, "ours": ours}, train_centre(crops)
 
 
 def _angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
@@ -80,14 +93,16 @@ def _pct(values: list[float], qs=(50, 95)) -> dict[str, float | None]:
 
 
 def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
-            classifiers: dict[str, PostureClassifier], examples: list | None = None) -> dict:
+            classifiers: dict[str, PostureClassifier], centre_model: CentreModel | None = None,
+            examples: list | None = None) -> dict:
     """One (resolution, noise) run over fresh held-out operators."""
     rng = np.random.default_rng(cfg.seed * 7919 + int(noise_mm * 10) + len(resolution))
-    ours = Perception(classifiers["ours"])
+    ours = Perception(classifiers["ours"], centre=centre_model)
     visible = found = near_torso = near_torso_found = on_border = on_border_found = 0
     side_ok = side_n = 0
     centre, centre_15, orient, forearm = [], [], [], []
-    posture_hits = {m: {"palm": [0, 0], "fist": [0, 0]} for m in classifiers}
+    rule, rule_15 = [], []  # the constant surface offset's centre (by the reported posture)
+    posture_hits = {m: {"palm": [0, 0], "fist": [0, 0]} for m in POSTURE_METHODS}
     stage: dict[str, list[float]] = {}
     for i in range(cfg.frames_per_run):
         op_i = cfg.test_operator_start + i % cfg.test_operators
@@ -128,21 +143,29 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
             side_ok += match.side == side
             err = float(np.linalg.norm(match.p_world - gt.centre) * 1e3)
             centre.append(err)
+            by_rule = copy.copy(match)
+            apply_surface_bias(by_rule, match.posture, ours.tracker.config.palm_bias_m)
+            err_rule = float(np.linalg.norm(rf.frame.to_world(by_rule.p_camera) - gt.centre) * 1e3)
+            rule.append(err_rule)
             if 1.3 <= dist <= 1.7:
                 centre_15.append(err)
+                rule_15.append(err_rule)
             Rg = gt.rotation.copy()
             if Rg[:, 2] @ (eye - gt.centre) < 0:  # the visible side: normal toward the camera
                 Rg[:, 1:] *= -1
             forearm.append(float(np.degrees(np.arccos(np.clip(Rg[:, 0] @ match.R_world[:, 0], -1, 1)))))
             if gt.posture == "palm":
                 orient.append(_angle_deg(match.R_world, Rg))
-            for name, clf in classifiers.items():
-                src = rf.frame.amplitude if clf.method == "sift_bow_svm" else rf.frame.depth
-                label, _ = clf.predict(hand_crop(src, *match.pixels))
+            depth_c, amp_c = (hand_crop(rf.frame.depth, *match.pixels),
+                              hand_crop(rf.frame.amplitude, *match.pixels))
+            for name, (label, _) in (
+                    ("sift_bow_svm", classifiers["sift_bow_svm"].predict(amp_c)),
+                    ("ours", classifiers["ours"].predict(depth_c, amp_c)),
+                    ("ours_depth_only", classifiers["ours"].predict(depth_c))):
                 posture_hits[name][gt.posture][0] += label == gt.posture
                 posture_hits[name][gt.posture][1] += 1
-            if examples is not None and len(examples) < 6 and i % 5 == 0:
-                examples.append((rf, res))
+        if examples is not None and len(examples) < 6 and i % 5 == 0 and detected:
+            examples.append((rf, res))  # once per frame (it was once per hand found)
     total = stage.get("total", [0.0])
     return {
         "resolution": resolution, "noise_mm": noise_mm, "frames": cfg.frames_per_run,
@@ -155,6 +178,8 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         "side_correct": round(side_ok / side_n, 4) if side_n else None,
         "centre_err_mm": _pct(centre),
         "centre_err_mm_1_3_to_1_7_m": _pct(centre_15),
+        "centre_err_mm_constant_offset": _pct(rule),
+        "centre_err_mm_constant_offset_1_3_to_1_7_m": _pct(rule_15),
         "orientation_err_deg": _pct(orient),
         "forearm_dir_err_deg": _pct(forearm),
         "posture": {name: {k: (round(v[0] / v[1], 4) if v[1] else None) for k, v in hits.items()}
@@ -169,14 +194,14 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
 def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> dict:
     """All runs; returns the JSON-ready result."""
     t0 = time.time()
-    classifiers = train_posture(cfg, progress)
+    classifiers, centre_model = train_models(cfg, progress)
     sift_ms = _classifier_ms(classifiers["sift_bow_svm"], cfg)
     ours_ms = _classifier_ms(classifiers["ours"], cfg)
     runs, examples = [], []
     for res in cfg.resolutions:
         for mm in cfg.noises_mm:
-            runs.append(run_one(res, mm, cfg, classifiers, examples if not examples else None
-                                if len(examples) >= 6 else examples))
+            runs.append(run_one(res, mm, cfg, classifiers, centre_model,
+                                examples=None if len(examples) >= 6 else examples))
             if progress:
                 r = runs[-1]
                 progress(f"{res} {mm:g} mm: detection {r['detection_rate']}, centre "
@@ -185,6 +210,7 @@ def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> di
                                                    "noises_mm": list(cfg.noises_mm)},
            "posture_ms_per_crop": {"sift_bow_svm": sift_ms, "ours": ours_ms},
            "posture_training": {k: v.meta for k, v in classifiers.items()},
+           "centre_training": centre_model.meta,
            "wall_s": round(time.time() - t0, 1)}
     if out_dir is not None and examples:
         from perception.draw import example_grid
@@ -199,25 +225,32 @@ def _classifier_ms(clf: PostureClassifier, cfg: EvalConfig) -> float:
     crops = list(tracked_crops([cfg.test_operator_start], 6, cfg.resolutions[0], seed=cfg.seed + 1))
     if not crops:
         return float("nan")
-    src = [c.amplitude if clf.method == "sift_bow_svm" else c.depth for c in crops]
     t = time.perf_counter()
-    for c in src:
-        clf.predict(c)
-    return round((time.perf_counter() - t) / len(src) * 1e3, 3)
+    for c in crops:
+        if clf.method == "sift_bow_svm":
+            clf.predict(c.amplitude)
+        else:
+            clf.predict(c.depth, c.amplitude)
+    return round((time.perf_counter() - t) / len(crops) * 1e3, 3)
 
 
 def markdown(res: dict) -> str:
     """A short table of the runs."""
-    lines = ["| resolution | noise [mm] | detection | centre p50 / p95 [mm] | orientation p50 [deg] "
-             "| palm / fist: SIFT-BoW-SVM | palm / fist: ours | ms p50 / p99 |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| resolution | noise [mm] | detection | centre p50 / p95 [mm] "
+             "| at 1.3-1.7 m: learnt / constant offset, p95 [mm] | orientation p50 [deg] "
+             "| palm / fist: SIFT-BoW-SVM | palm / fist: ours | palm / fist: ours, depth only "
+             "| ms p50 / p99 |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in res["runs"]:
         p = r["posture"]
+        c15, r15 = r["centre_err_mm_1_3_to_1_7_m"], r["centre_err_mm_constant_offset_1_3_to_1_7_m"]
         lines.append(
             f"| {r['resolution']} | {r['noise_mm']:g} | {r['detection_rate']} "
             f"| {r['centre_err_mm']['p50']} / {r['centre_err_mm']['p95']} "
+            f"| {c15['p95']} / {r15['p95']} "
             f"| {r['orientation_err_deg']['p50']} "
             f"| {p['sift_bow_svm']['palm']} / {p['sift_bow_svm']['fist']} "
             f"| {p['ours']['palm']} / {p['ours']['fist']} "
+            f"| {p['ours_depth_only']['palm']} / {p['ours_depth_only']['fist']} "
             f"| {r['ms_per_frame']['p50']} / {r['ms_per_frame']['p99']} |")
     return "\n".join(lines) + "\n"

@@ -18,7 +18,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
-from perception.errors import PerceptionError
+from perception.errors import PerceptionError, read_model_file
 from perception.gesture_folder import Recording
 from perception.segment_classifier import segment_vector
 from perception.skeleton import skeleton_features
@@ -93,17 +93,7 @@ class GestureModel:
     @classmethod
     def load(cls, path: Path) -> GestureModel:
         """Load a saved model; refused when its feature version is not this code's."""
-        import joblib
-
-        path = Path(path)
-        if not path.is_file():
-            raise PerceptionError(f"no gesture model at {path}")
-        try:
-            d = joblib.load(path)
-        except Exception as exc:  # noqa: BLE001
-            raise PerceptionError(f"{path} is not a readable model: {exc}") from exc
-        if not isinstance(d, dict) or d.get("kind") != "gestures":
-            raise PerceptionError(f"{path} is not a gesture model")
+        d = read_model_file(path, "gestures", "gesture")
         if d.get("feature_version") != FEATURE_VERSION:
             raise PerceptionError(f"{path} was trained on feature version {d.get('feature_version')}; "
                                   f"this build computes version {FEATURE_VERSION}: retrain it")

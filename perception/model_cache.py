@@ -1,6 +1,7 @@
-"""The default models (posture, assembly, five-state): shipped, else trained on first use.
+"""The default models (posture, hand centre, assembly, five-state): shipped, else trained
+on first use.
 
-The package ships the three trained by this code (`perception/models/`, made by
+The package ships the four trained by this code (`perception/models/`, made by
 `gesturearm models --retrain --into perception/models`): a fresh install runs
 the demo and the tests without minutes of training first. A model is looked up
 in the cache `$GESTUREARM_CACHE` (default `~/.cache/gesturearm`), then among the
@@ -16,10 +17,17 @@ import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from perception.datasets import tracked_crops
+from perception.noise import TofNoise
 from perception.posture import MODEL_FORMAT, PostureClassifier
 from perception.scene import RENDER_VERSION
+
+if TYPE_CHECKING:
+    from perception.centre_model import CentreModel
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "models"
 
@@ -38,7 +46,9 @@ FIVE_STATE_VERSION = 4  # bump when the training data or the classifier's inputs
 
 
 def model_file(name: str) -> str:
-    """The file name of default model `name` (posture, assembly, five-state) of this code."""
+    """The file name of default model `name` (posture, centre, assembly, five-state) of this
+    code.
+    """
     if name == "posture":
         return f"posture_shape_svm_v{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
     if name == "assembly":
@@ -46,6 +56,10 @@ def model_file(name: str) -> str:
         from perception.assembly_hmm import FEATURE_VERSION
 
         return f"assembly_hmm_v{FEATURE_VERSION}_{TopView().resolution}_r{RENDER_VERSION}.joblib"
+    if name == "centre":
+        from perception.centre_model import MODEL_FORMAT as CENTRE_FORMAT
+
+        return f"centre_hgb_v{CENTRE_FORMAT}_p{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
     if name == "five-state":
         return f"five_state_depth_v{FIVE_STATE_VERSION}_r{RENDER_VERSION}.joblib"
     raise ValueError(f"unknown model {name!r}")
@@ -60,27 +74,84 @@ def posture_model_path() -> Path:
     return shipped if not cached.is_file() and shipped.is_file() and _use_shipped() else cached
 
 
-def default_posture_model(operators: int = 8, frames: int = 30) -> PostureClassifier:
-    """Load the cached default `shape_svm` model, or train and cache it (~10 s)."""
+def default_posture_model(operators: int = 48, frames: int = 24) -> PostureClassifier:
+    """Load the cached default `shape_svm` model, or train and cache it (~2 min here):
+    the tracked hands of `operators` x `frames` synthetic frames at 224x171 and 320x240,
+    each at 0, 5 and 10 mm of depth noise; depth crops, and the SVM that also reads the
+    amplitude crops.
+    """
     path = cache_dir() / model_file("posture")
 
     def train():
-        crops = []
-        for res in ("224x171", "320x240"):
-            crops += list(tracked_crops(list(range(operators)), frames, res, seed=3))
-        clf = PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])
-        clf.meta["source"] = f"synthetic, {operators} operators x {frames} frames x 2 resolutions"
+        crops = _synthetic_crops(("224x171", "320x240"), operators, frames, 3, "posture crops")
+        clf = PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops],
+                                                 amplitudes=[c.amplitude for c in crops])
+        clf.meta["source"] = (f"synthetic, {operators} operators x {frames} frames x 2 resolutions"
+                              " x noise 0, 5, 10 mm")
         return clf
 
-    def store(p: Path, clf):
+    return _load_or_train(path, _cached_posture, lambda p, m: _save(p, m, "posture"), "posture",
+                          "synthetic crops", train)
+
+
+def _synthetic_crops(resolutions, operators: int, frames: int, seed: int, desc: str) -> list:
+    """`tracked_crops` of operators 0..`operators`-1 at each resolution and noise 0, 5, 10 mm."""
+    from tqdm import tqdm
+
+    crops = []
+    runs = [(res, mm) for res in resolutions for mm in (0.0, 5.0, 10.0)]
+    for res, mm in tqdm(runs, desc=desc, unit="run", file=sys.stderr):
+        noise = TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
+        crops += list(tracked_crops(list(range(operators)), frames, res, noise, seed=seed))
+    return crops
+
+
+def _save(path: Path, model, what: str):
+    """`model.save(path)`, or a warning when the cache cannot be written; the model."""
+    try:
+        model.save(path)
+    except OSError as exc:
+        print(f"could not cache the {what} model ({exc}); it will be retrained next time",
+              file=sys.stderr)
+    return model
+
+
+def default_centre_model(operators: int = 48, frames: int = 24):
+    """Load the cached default hand-centre model (`perception.centre_model`), or train and
+    cache it (~4 min here): the tracked hands of `operators` x `frames` synthetic frames at
+    each resolution and at 0, 5 and 10 mm of depth noise, against their true centres.
+    """
+    from perception.centre_model import CentreModel
+
+    path = cache_dir() / model_file("centre")
+
+    def train():
+        from perception.scene import RESOLUTIONS
+
+        model = train_centre(_synthetic_crops(RESOLUTIONS, operators, frames, 5, "hand centres"))
+        model.meta["source"] = (f"synthetic, {operators} operators x {frames} frames x "
+                                f"{len(RESOLUTIONS)} resolutions x noise 0, 5, 10 mm")
+        return model
+
+    def load(p: Path):
+        if not p.is_file():
+            return None
         try:
-            clf.save(p)
-        except OSError as exc:
-            print(f"could not cache the posture model ({exc}); it will be retrained next time",
-                  file=sys.stderr)
-        return clf
+            return CentreModel.load(p)
+        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
+            return None
 
-    return _load_or_train(path, _cached_posture, store, "posture", "synthetic crops", train)
+    return _load_or_train(path, load, lambda p, m: _save(p, m, "centre"), "hand-centre",
+                          "synthetic hands", train)
+
+
+def train_centre(crops) -> CentreModel:
+    """A centre model trained on `tracked_crops` samples (their hands and true centres)."""
+    from perception.centre_model import CentreModel
+    from perception.posture_features import shape_features
+
+    return CentreModel().fit(np.array([shape_features(c.depth) for c in crops]),
+                             [c.hand for c in crops], np.array([c.centre_camera for c in crops]))
 
 
 def _cached_posture(path: Path) -> PostureClassifier | None:
@@ -183,8 +254,8 @@ def _lock(path: Path):
         f.close()  # releases the lock
 
 
-DEFAULT_MODELS = {"posture": default_posture_model, "assembly": default_assembly_model,
-                  "five-state": default_five_state_model}
+DEFAULT_MODELS = {"posture": default_posture_model, "centre": default_centre_model,
+                  "assembly": default_assembly_model, "five-state": default_five_state_model}
 
 
 def check_names(names: list[str]) -> None:
@@ -205,7 +276,7 @@ def warm(names: list[str] | None = None, jobs: int = 1) -> dict[str, str]:
     from concurrent.futures import ProcessPoolExecutor
 
     # the longest first: the assembly model takes about as long as the two others together
-    order = sorted(names, key=("assembly", "five-state", "posture").index)
+    order = sorted(names, key=("assembly", "centre", "five-state", "posture").index)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {n: pool.submit(_warm_one, n) for n in order}
         return {n: futures[n].result() for n in names}

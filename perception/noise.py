@@ -7,6 +7,9 @@
   that integrates both does.
 - Dropouts: a fraction of random pixels, and pixels of low amplitude
   (grazing angles), read 0.
+- The amplitude image: relative noise tied to the depth noise (the phase noise
+  that makes the range noise is the amplitude's relative noise), zero where the
+  depth has no reading (`apply_amplitude_noise`).
 """
 
 from __future__ import annotations
@@ -25,11 +28,31 @@ class TofNoise:
     edge_m: float = 0.08  # [m] depth jump that makes an edge
     dropout: float = 0.005  # random missing pixels
     min_cos_incidence: float = 0.12  # grazing pixels drop out
+    # c / (4 pi f_mod) at 20 MHz modulation [m]: a ToF camera's depth noise sigma_d is its
+    # phase noise times this, and the phase noise is the amplitude's relative noise, so
+    # the amplitude image gets relative noise sigma_d / amplitude_scale_m (0.4 % at 1 m
+    # for 5 mm of depth noise)
+    amplitude_scale_m: float = 1.19
 
     @classmethod
     def clean(cls) -> TofNoise:
         """No noise at all (ground-truth depth)."""
         return cls(0.0, 0.0, 0.08, 0.0, 0.0)
+
+
+def apply_amplitude_noise(amplitude: np.ndarray, clean_depth: np.ndarray, noisy_depth: np.ndarray,
+                          noise: TofNoise, rng: np.random.Generator) -> np.ndarray:
+    """A noisy amplitude image to go with `apply_noise`'s depth: relative Gaussian noise
+    of sigma_d(z) / `amplitude_scale_m`, and no return where the depth has none.
+    """
+    a = amplitude.astype(np.float32).copy()
+    valid = clean_depth > 0
+    if noise.sigma_1m > 0:
+        z = clean_depth[valid]
+        rel = noise.sigma_1m * z * z / noise.amplitude_scale_m
+        a[valid] *= (1.0 + rel * rng.standard_normal(len(z))).astype(np.float32)
+    a[noisy_depth <= 0] = 0
+    return np.maximum(a, 0)
 
 
 def apply_noise(depth: np.ndarray, cos_i: np.ndarray, noise: TofNoise,

@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bridge.messages import HandState
+from perception.centre_model import CentreModel
 from perception.frame import DepthFrame
-from perception.posture import PostureClassifier, hand_crop, hand_crop_mask
+from perception.posture import PostureClassifier
+from perception.posture_features import amplitude_pixel_features, hand_crop, pixel_features
 from perception.tracker import Hand, HandTracker, TrackerConfig, apply_surface_bias
 
 SIDES = ("left", "right")
@@ -40,12 +42,17 @@ class FrameResult:
 
 
 class Perception:
-    """Tracker + posture classifier; keeps the tracker's state between frames."""
+    """Tracker + posture classifier + centre model; keeps the tracker's state between frames.
+
+    Without a centre model the hand's centre is its surface centroid pushed back by the
+    constant rule (`tracker.apply_surface_bias`, by the reported posture).
+    """
 
     def __init__(self, posture: PostureClassifier | None = None,
-                 config: TrackerConfig | None = None):
+                 config: TrackerConfig | None = None, centre: CentreModel | None = None):
         self.tracker = HandTracker(config)
         self.posture = posture
+        self.centre = centre
         self.seq = 0
         self.posture_hold_frames = 2  # a new label must be seen this often before it is reported
         self._label: dict[str, tuple[str, float, int]] = {}  # side -> (label, conf, streak)
@@ -66,15 +73,22 @@ class Perception:
         for hand in tr.hands.values():
             if not hand.detected:
                 continue
+            shape_svm = self.posture is not None and self.posture.method == "shape_svm"
+            x = (pixel_features(image, *hand.pixels) if shape_svm or self.centre is not None
+                 else None)
             if self.posture is not None:
-                if self.posture.method == "shape_svm":
-                    label, conf = self.posture.predict_mask(hand_crop_mask(image.shape,
-                                                                           *hand.pixels))
+                if shape_svm:
+                    xa = (amplitude_pixel_features(frame.amplitude, *hand.pixels)
+                          if frame.amplitude is not None and self.posture.uses_amplitude else None)
+                    label, conf = self.posture.predict_features(x, xa)
                 else:
                     src = frame.amplitude if frame.amplitude is not None else image
                     label, conf = self.posture.predict(hand_crop(src, *hand.pixels))
                 hand.posture, hand.posture_confidence = self._debounce(hand.side, label, conf)
-            apply_surface_bias(hand, hand.posture, self.tracker.config.palm_bias_m)
+            if self.centre is not None:
+                self.centre.place(hand, x)
+            else:
+                apply_surface_bias(hand, hand.posture, self.tracker.config.palm_bias_m)
             hand.p_world = frame.to_world(hand.p_camera)
         for side, hand in tr.hands.items():
             if not hand.detected:

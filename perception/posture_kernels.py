@@ -46,3 +46,66 @@ def orientation_histograms(img, cell, bins):
                 out[((r // cell) * kc + c // cell) * bins + b] += mag
     return out
 
+
+
+@njit(cache=True, nogil=True)
+def relief(rows, cols, z):
+    """`posture_features.depth_relief` of values z at pixels (rows, cols), n >= 6: RMS
+    residual of the fitted plane, 10-90 % spread, the quadric's c_xx + c_yy, its slope,
+    the median, the quadric's RMS residual (float64 [6]). In numpy the two least-squares
+    fits and the percentiles took ~0.13 ms a hand.
+    """
+    n = len(z)
+    unit = math.sqrt(n)
+    rm = 0.0
+    cm = 0.0
+    for i in range(n):
+        rm += rows[i]
+        cm += cols[i]
+    rm /= n
+    cm /= n
+    A = np.empty((n, 6))
+    for i in range(n):
+        x = (cols[i] - cm) / unit
+        y = (rows[i] - rm) / unit
+        A[i, 0] = x
+        A[i, 1] = y
+        A[i, 2] = 1.0
+        A[i, 3] = x * x
+        A[i, 4] = y * y
+        A[i, 5] = x * y
+    quad = np.linalg.lstsq(A, z)[0]
+    plane = np.linalg.lstsq(np.ascontiguousarray(A[:, :3]), z)[0]
+    rp = 0.0
+    rq = 0.0
+    for i in range(n):
+        ep = z[i] - (A[i, 0] * plane[0] + A[i, 1] * plane[1] + plane[2])
+        eq = z[i]
+        for j in range(6):
+            eq -= A[i, j] * quad[j]
+        rp += ep * ep
+        rq += eq * eq
+    q = np.percentile(z, np.array([10.0, 50.0, 90.0]))
+    out = np.empty(6)
+    out[0] = math.sqrt(rp / n)
+    out[1] = q[2] - q[0]
+    out[2] = quad[3] + quad[4]
+    out[3] = math.hypot(quad[0], quad[1])
+    out[4] = q[1]
+    out[5] = math.sqrt(rq / n)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def relative_relief(rows, cols, v):
+    """`relief` of values v divided by their median, then the 10, 25, 75 and 90 %
+    quantiles of v / median (float64 [10]); zeros when the median is not positive.
+    """
+    out = np.zeros(10)
+    med = np.median(v)
+    if med <= 0:
+        return out
+    rel = v / med
+    out[:6] = relief(rows, cols, rel)
+    out[6:] = np.percentile(rel, np.array([10.0, 25.0, 75.0, 90.0]))
+    return out

@@ -159,12 +159,7 @@ def _hit_capsule(x: np.ndarray, y: np.ndarray, dd: np.ndarray, p: Capsule) -> np
 
 
 def _hit_box(d: np.ndarray, p: Box) -> tuple[np.ndarray, np.ndarray]:
-    """(t, normals) over the screen box. KNOWN BUG, kept for now: the reshape of the
-    normals scrambles them across rows and columns (the amplitude of boxes, the hands and
-    the table, and their grazing-angle dropouts are wrong). The shipped default models are
-    trained on these images; fixing it (the face normal, test_perception_render's xfail)
-    needs RENDER_VERSION 2 and the models remade, and moved two tests at their margins.
-    """
+    """(t, normals) over the screen box: the outward normal of the face each ray enters."""
     o = -p.c @ p.R  # ray origin and directions in box coordinates
     db = d @ p.R
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -178,7 +173,7 @@ def _hit_box(d: np.ndarray, p: Box) -> tuple[np.ndarray, np.ndarray]:
     tf = tmax.min(axis=-1)
     t = np.where((tn <= tf) & (tf > 0) & (tn > 0), tn, np.inf)
     sign = -np.sign(np.take_along_axis(db, axis[..., None], -1))[..., 0]
-    n = p.R[:, axis].T.reshape(*axis.shape, 3) * sign[..., None] if axis.ndim else p.R[:, axis] * sign
+    n = np.moveaxis(p.R[:, axis], 0, -1) * sign[..., None]  # (..., 3): column `axis` of R
     return t, n
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from perception.frame import DepthFrame, Intrinsics, look_at
 from perception.human import BodyPose, HandTruth, Operator
-from perception.noise import TofNoise, apply_noise
+from perception.noise import TofNoise, apply_amplitude_noise, apply_noise
 from perception.raycast import Box, Capsule, Plane, Primitive, Sphere, finish, render_layer
 
 # The world is the robot's base frame (DESIGN.md): the robot stands on its table,
@@ -41,8 +41,9 @@ def intrinsics_for(resolution: str) -> Intrinsics:
 
 
 # Bump when rendered images change: the default models are trained on them, and their cache
-# files carry this number. Next (2): box faces shaded by their own normals (raycast._hit_box).
-RENDER_VERSION = 1
+# files carry this number. 2: box faces shaded by their own normals (raycast._hit_box),
+# and the amplitude image's noise (noise.apply_amplitude_noise).
+RENDER_VERSION = 2
 
 
 @dataclass
@@ -179,6 +180,7 @@ class SceneRenderer:
         noisy = apply_noise(depth, cos_i, self.config.noise, rng)
         with np.errstate(divide="ignore"):
             amp = np.where(depth > 0, cos_i / np.maximum(depth, 0.1) ** 2, 0).astype(np.float32)
+        amp = apply_amplitude_noise(amp, depth, noisy, self.config.noise, rng)
         seen = np.bincount(index.ravel() + 1, minlength=len(labels) + 1)[1:]  # pixels per primitive
         visible = {s: float(sum(n for n, lab in zip(seen, labels) if lab == f"hand_{s}"))
                    for s in ("left", "right")}

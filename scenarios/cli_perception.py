@@ -33,7 +33,14 @@ def _perception(args: argparse.Namespace) -> int:
         from perception.model_cache import default_posture_model
 
         posture = default_posture_model()
-    per = Perception(posture)
+    centre = None
+    if not args.no_centre_model:
+        from perception.centre_model import CentreModel
+        from perception.model_cache import default_centre_model
+
+        centre = (CentreModel.load(Path(args.centre_model)) if args.centre_model
+                  else default_centre_model())
+    per = Perception(posture, centre=centre)
     gestures = None  # made on the first frame with a world pose (the arm angles need it)
     node = None
     if args.publish:
@@ -253,6 +260,11 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     p.add_argument("--sr305", action="store_true", help="use the SR305 intrinsics (shared data)")
     p.add_argument("--posture-model", default=None, help="a model from `train posture`")
     p.add_argument("--no-posture", action="store_true", help="skip palm/fist (posture unknown)")
+    p.add_argument("--centre-model", default=None,
+                   help="a hand-centre model (default: the shipped one, learnt on synthetic hands)")
+    p.add_argument("--no-centre-model", action="store_true",
+                   help="place each hand's centre by the constant surface offset instead "
+                        "(palm 14 mm, fist 0.65 of its radius, behind the surface seen)")
     p.add_argument("--no-gestures", action="store_true",
                    help="skip the dynamic gestures (particle-filter arm angles -> five-state "
                    "classifier -> GestureState; on by default for frames with a world pose)")

@@ -19,6 +19,7 @@ os.environ.setdefault("GESTUREARM_CACHE", str(ROOT / ".pytest_cache" / "gesturea
 # clone of 95df58a, the shared-data tests from session 9); groups not named here are short
 LONG_GROUPS = {"test_assembly_scenario": 125, "test_gestures": 110, "test_teleop_e2e": 100,
                "test_assembly_policies": 93, "test_gesture_folder": 44, "test_posture": 40,
+               "test_centre_model": 37,
                "stress-1234": 39, "stress-1235": 39, "stress-1236": 39, "stress-1237": 39}
 
 

@@ -89,8 +89,6 @@ def test_bad_frames_are_refused_with_the_problem_named(bad, match):
         DepthFrame(bad, K, source="x.png")
 
 
-@pytest.mark.xfail(strict=True, reason="known bug kept until the default models are remade: "
-                   "box normals are scrambled (raycast._hit_box)")
 def test_incidence_on_a_tilted_box_face_matches_the_face_normal_at_every_pixel():
     """cos_i = n . (-ray) / |ray| on the face seen, n the face's normal (a non-square
     screen box: an earlier reshape scrambled box normals across rows and columns)."""
@@ -108,3 +106,21 @@ def test_incidence_on_a_tilted_box_face_matches_the_face_normal_at_every_pixel()
     facing = normals @ (-box.c)
     n = normals[np.argmax(facing)]
     np.testing.assert_allclose(cos_i[seen], -(d @ n), atol=1e-5)
+
+
+def test_the_amplitude_noise_is_the_depth_noise_seen_as_phase_noise():
+    """A ToF camera's range noise is c / (4 pi f_mod) times its phase noise, which is the
+    amplitude's relative noise: at 20 MHz the two noises' ratio is 1.19 m at every range."""
+    from perception.noise import TofNoise, apply_amplitude_noise, apply_noise
+
+    rng = np.random.default_rng(3)
+    noise = TofNoise(sigma_1m=0.005, flying_fraction=0.0, dropout=0.0, min_cos_incidence=0.0)
+    for z in (1.0, 2.5):
+        depth = np.full((200, 200), z, np.float32)
+        amp = np.full_like(depth, 0.7 / z ** 2)
+        noisy = apply_noise(depth, np.ones_like(depth), noise, rng)
+        a = apply_amplitude_noise(amp, depth, noisy, noise, rng)
+        ratio = np.std(noisy - depth) / np.std(a / amp - 1.0)
+        assert ratio == pytest.approx(299_792_458 / (4 * np.pi * 20e6), rel=0.03)
+    noisy[:10] = 0  # no depth reading, no amplitude
+    assert not np.any(apply_amplitude_noise(amp, depth, noisy, noise, rng)[:10])

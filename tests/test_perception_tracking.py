@@ -68,7 +68,7 @@ def test_a_scripted_session_keeps_left_and_right_apart_and_follows_the_hand(post
 def test_reset_forgets_the_debounced_posture_of_the_previous_frame(posture_model):
     """Independent frames (an evaluation): after `reset` each hand's reported posture, and the
     surface bias that follows it, is this frame's classification, not the last operator's."""
-    from perception.posture import hand_crop
+    from perception.posture_features import hand_crop
 
     per = Perception(posture_model)
     checked = 0
@@ -164,9 +164,10 @@ def test_eval_perception_quick_writes_the_documented_keys(tmp_path):
     res = json.loads(out.read_text())
     run = res["runs"][0]
     assert run["resolution"] == "224x171" and run["noise_mm"] == 5.0
-    for key in ("detection_rate", "centre_err_mm", "orientation_err_deg", "posture", "ms_per_frame"):
+    for key in ("detection_rate", "centre_err_mm", "centre_err_mm_constant_offset",
+                "orientation_err_deg", "posture", "ms_per_frame"):
         assert key in run
-    assert set(run["posture"]) == {"sift_bow_svm", "ours"}
+    assert set(run["posture"]) == {"sift_bow_svm", "ours", "ours_depth_only"}
     assert set(run["ms_per_frame"]) >= {"p50", "p99"}
     assert (tmp_path / "perception.md").exists() and (tmp_path / "perception_examples.png").exists()
 

@@ -118,12 +118,12 @@ def test_orientation_histograms_match_opencv_sobel_and_numpy():
 
 
 def test_the_mask_the_pipeline_classifies_is_the_one_a_depth_crop_gives():
-    """The pipeline classifies a hand from its pixels (`hand_crop_mask`, `predict_mask`);
+    """The pipeline classifies a hand from its pixels (`hand_crop_mask`, `predict_pixels`);
     that must be the mask `predict` finds in the hand's depth crop (`hand_crop`, zero
     background), the crops the models are trained on."""
     from perception.datasets import operator
     from perception.poses import sample_front
-    from perception.posture import hand_crop, hand_crop_mask, hand_mask
+    from perception.posture_features import hand_crop, hand_crop_mask, hand_mask
     from perception.scene import SceneConfig, SceneRenderer
     from perception.tracker import HandTracker
 
@@ -145,14 +145,59 @@ def test_the_mask_the_pipeline_classifies_is_the_one_a_depth_crop_gives():
 
 def test_the_svm_without_sklearn_gives_sklearns_decision_values(posture_model):
     """shape_svm evaluates its scaler + RBF SVM in numpy (sklearn's call costs ~0.3 ms),
-    for the crops of `predict` and the masks of `predict_mask`: sklearn's own values."""
-    from perception.posture import hand_mask
-
+    for the crops of `predict` and the pixels of `predict_pixels`: sklearn's own values."""
     crops = [c.depth for c in tracked_crops([7], 6, "224x171", seed=3)]
     X = posture_model.features(crops)
     expected = posture_model._model.decision_function(X)
     np.testing.assert_allclose(posture_model._margin(X), expected, rtol=1e-9, atol=1e-9)
     for crop, e in zip(crops, expected):
-        label, conf = posture_model.predict_mask(hand_mask(crop))
+        rows, cols = np.nonzero(crop)  # the crop as a whole image: its hand's pixels
+        label, conf = posture_model.predict_pixels(crop, rows, cols)
         assert label == ("palm" if e > 0 else "fist")
         assert conf == pytest.approx(1 / (1 + np.exp(-2 * abs(e))), rel=1e-9)
+
+
+def test_the_amplitude_svm_is_used_with_an_amplitude_crop_and_saved(split, tmp_path):
+    """Trained with amplitude crops, shape_svm keeps its depth SVM for crops that come
+    without one; both tell palm from fist on operators never seen, and both are saved."""
+    train, test = split
+    clf = PostureClassifier("shape_svm").fit([c.depth for c in train], [c.posture for c in train],
+                                             amplitudes=[c.amplitude for c in train])
+    assert clf.uses_amplitude and clf.meta["with_amplitude"]
+    y = np.array([c.posture for c in test])
+    depths, amps = [c.depth for c in test], [c.amplitude for c in test]
+    with_amp = np.array(clf.predict_many(depths, amps))
+    depth_only = np.array(clf.predict_many(depths))
+    for pred in (with_amp, depth_only):
+        for label in ("palm", "fist"):
+            assert np.mean(pred[y == label] == label) >= 0.9
+    assert not np.array_equal(clf.features(depths[:5], amps[:5]), clf.features(depths[:5]))
+    path = tmp_path / "m.joblib"
+    clf.save(path)
+    again = PostureClassifier.load(path)
+    assert again.uses_amplitude and again.predict_many(depths, amps) == list(with_amp)
+    with pytest.raises(PerceptionError, match="amplitude crop is"):
+        clf.predict(depths[0], amps[0][:-1])
+    with pytest.raises(PerceptionError, match="one per crop"):
+        PostureClassifier("shape_svm").fit(depths, list(y), amplitudes=amps[:3])
+
+
+def test_the_compiled_relief_fits_what_numpys_least_squares_fit():
+    """`posture_kernels.relief` (plane and quadric fits, percentiles) against numpy's
+    lstsq and percentile on the same pixels."""
+    from perception.posture_kernels import relief
+
+    rng = np.random.default_rng(5)
+    for n in (6, 40, 400):
+        rows = rng.integers(0, 30, n)
+        cols = rng.integers(0, 25, n)
+        z = 1.5 + 0.01 * rows + 0.002 * cols ** 2 + 0.003 * rng.standard_normal(n)
+        unit = np.sqrt(n)
+        x, y = (cols - cols.mean()) / unit, (rows - rows.mean()) / unit
+        A = np.column_stack([x, y, np.ones(n), x * x, y * y, x * y])
+        quad = np.linalg.lstsq(A, z, rcond=None)[0]
+        plane = np.linalg.lstsq(A[:, :3], z, rcond=None)[0]
+        lo, mid, hi = np.percentile(z, (10, 50, 90))
+        expected = [np.sqrt(np.mean((z - A[:, :3] @ plane) ** 2)), hi - lo, quad[3] + quad[4],
+                    np.hypot(quad[0], quad[1]), mid, np.sqrt(np.mean((z - A @ quad) ** 2))]
+        np.testing.assert_allclose(relief(rows, cols, z), expected, rtol=1e-9, atol=1e-12)

@@ -1,0 +1,157 @@
+"""Where a hand's centre lies behind the surface the camera sees: a learned correction.
+
+The tracker measures the centroid of the hand's visible surface. The hand's centre
+lies behind it, by how much depends on how the hand is seen: a palm facing the
+camera ~14 mm along the view ray, a palm seen edge-on ~3-4 cm, and sideways too
+when the wrist cut falls short or fingers are lost. The constant rule
+(`tracker.apply_surface_bias`: palm 14 mm, fist 0.65 of the blob's radius) leaves
+palms at 1.5 m with a p95 error of ~30 mm; no single cue (the PCA normal, the
+visible area, the silhouette's aspect) predicts the offset needed.
+
+`CentreModel` learns it: gradient-boosted trees (scikit-learn's
+HistGradientBoostingRegressor, one per axis) from the posture classifier's shape
+features of the hand's depth crop (`posture.pixel_features`) and the hand's
+geometry (`geometry`) to the offset, in the hand's view frame (`view_frame`:
+the view ray, the forearm direction across it, and their cross product),
+trained on tracked synthetic hands against the renderer's true centres. The
+trees are evaluated by `tree_kernels` (~20 us a hand instead of sklearn's ~2 ms
+a call).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from perception import tree_kernels
+from perception.errors import PerceptionError, read_model_file
+from perception.posture import MODEL_FORMAT as POSTURE_FORMAT
+
+if TYPE_CHECKING:
+    from perception.tracker import Hand
+
+MODEL_FORMAT = 1
+N_GEOMETRY = 10
+
+
+def view_frame(hand: Hand) -> np.ndarray:
+    """Rows: the view ray through the surface centroid, the forearm direction made
+    perpendicular to it, and ray x forearm (camera frame, unit vectors).
+    """
+    s = hand.p_surface if hand.p_surface is not None else hand.p_camera
+    ray = s / np.linalg.norm(s)
+    fa = hand.forearm_axis if hand.forearm_axis is not None else hand.R_camera[:, 0]
+    a = fa - (fa @ ray) * ray
+    n = np.linalg.norm(a)
+    if n < 1e-6:  # the forearm along the ray: any perpendicular
+        a = np.cross(ray, [1.0, 0.0, 0.0])
+        n = np.linalg.norm(a)
+    a = a / n
+    return np.stack([ray, a, np.cross(ray, a)])
+
+
+def geometry(hand: Hand, frame: np.ndarray | None = None) -> np.ndarray:
+    """The hand's geometric numbers: visible area [m^2], range [m], pixel count, |cos| of
+    the PCA normal and of the PCA long axis with the ray, the forearm direction along the
+    ray, the tip relative to the surface centroid in the view frame [m], and the radius
+    of a disc of the visible area [m].
+    """
+    f = view_frame(hand) if frame is None else frame
+    s = hand.p_surface if hand.p_surface is not None else hand.p_camera
+    fa = hand.forearm_axis if hand.forearm_axis is not None else hand.R_camera[:, 0]
+    tip = f @ ((hand.tip if hand.tip is not None else s) - s)
+    return np.array([hand.area_m2, float(np.linalg.norm(s)), float(len(hand.pixels[0])),
+                     abs(hand.R_camera[:, 2] @ f[0]), abs(hand.R_camera[:, 0] @ f[0]),
+                     float(fa @ f[0]), tip[0], tip[1], tip[2], math.sqrt(hand.area_m2 / math.pi)])
+
+
+@dataclass
+class CentreModel:
+    """Offset from a hand's surface centroid to its centre. `fit`, then `place` per hand."""
+
+    max_iter: int = 150  # per axis; 300 at 0.05 gave the same errors (held-out, 5123 hands)
+    learning_rate: float = 0.1
+    l2_regularization: float = 1.0
+    seed: int = 0
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        self._flat: dict[str, np.ndarray] | None = None
+
+    def fit(self, shape_features: np.ndarray, hands: list[Hand], centres: np.ndarray,
+            ) -> CentreModel:
+        """Train on tracked hands (`p_surface` set), their crops' `shape_features` (n, f)
+        and their true centres (n, 3) in the camera frame [m].
+        """
+        from sklearn.ensemble import HistGradientBoostingRegressor
+
+        centres = np.asarray(centres, dtype=float)
+        if len(hands) != len(shape_features) or centres.shape != (len(hands), 3):
+            raise PerceptionError(f"centre training needs one feature row and one (x, y, z) "
+                                  f"centre per hand: {len(hands)} hands, "
+                                  f"{len(shape_features)} rows, centres {centres.shape}")
+        if len(hands) < 20:
+            raise PerceptionError(f"centre training needs at least 20 hands, got {len(hands)}")
+        t0 = time.time()
+        X, Y = [], []
+        for x, h, c in zip(shape_features, hands, centres):
+            f = view_frame(h)
+            X.append(np.concatenate([x, geometry(h, f)]))
+            Y.append(f @ (c - h.p_surface))
+        X, Y = np.array(X), np.array(Y)
+        regs = [HistGradientBoostingRegressor(
+            max_iter=self.max_iter, learning_rate=self.learning_rate,
+            l2_regularization=self.l2_regularization, early_stopping=False,
+            random_state=self.seed).fit(X, Y[:, k]) for k in range(3)]
+        self._flat = tree_kernels.flatten(regs)
+        self._regressors = regs  # kept for comparison in tests; not saved
+        self.meta.update(trained_on=len(hands), n_features=X.shape[1],
+                         train_s=round(time.time() - t0, 2))
+        return self
+
+    def offset(self, x: np.ndarray, hand: Hand) -> tuple[np.ndarray, np.ndarray]:
+        """(offset in the view frame, the view frame) of one hand from its shape features."""
+        if self._flat is None:
+            raise PerceptionError("the centre model is not trained; fit or load one")
+        f = view_frame(hand)
+        row = np.concatenate([x, geometry(hand, f)])
+        if len(row) != self.meta.get("n_features", len(row)):
+            raise PerceptionError(f"the centre model wants {self.meta['n_features']} features, "
+                                  f"got {len(row)}")
+        return tree_kernels.predict(self._flat, row), f
+
+    def place(self, hand: Hand, x: np.ndarray) -> None:
+        """Set `hand.p_camera` to its surface centroid plus the learnt offset."""
+        if not hand.detected or hand.p_surface is None:
+            return
+        d, f = self.offset(x, hand)
+        hand.p_camera = hand.p_surface + f.T @ d
+
+    # -- persistence -------------------------------------------------------------------------
+    def save(self, path: Path) -> None:
+        """Write the flattened trees with their metadata."""
+        import joblib
+
+        if self._flat is None:
+            raise PerceptionError("the centre model is not trained; nothing to save")
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        joblib.dump({"format": MODEL_FORMAT, "kind": "centre", "posture_format": POSTURE_FORMAT,
+                     "meta": self.meta, "trees": self._flat}, path)
+
+    @classmethod
+    def load(cls, path: Path) -> CentreModel:
+        """Read a model written by `save`; refuses other kinds or formats with a clear error."""
+        d = read_model_file(path, "centre")
+        if d.get("format") != MODEL_FORMAT or d.get("posture_format") != POSTURE_FORMAT:
+            raise PerceptionError(f"{path} has centre format {d.get('format')} on posture features "
+                                  f"{d.get('posture_format')}; this build reads {MODEL_FORMAT} on "
+                                  f"{POSTURE_FORMAT}")
+        obj = cls(meta=d["meta"])
+        obj._flat = d["trees"]
+        return obj
