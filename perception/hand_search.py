@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from perception.tracker import Hand, TrackerConfig
 
 Grow = Callable[..., "tuple[Hand | None, str]"]
+CUT_OFF_MIN_FROM_HEAD_M = 0.30  # parts cut off the body nearer the head are the head's
 
 
 @dataclass
@@ -53,18 +54,14 @@ def branch_hands(view: BodyView, extremities: list[int], d_tips: np.ndarray,
     not on the way to a hand already found (an elbow). Also the nodes on routes to arms
     the image border cuts (their parts are no hands either).
     """
-    g, d_head, top, cut_h = view.graph, view.d_head, view.top, view.cut_h
+    g, d_head = view.graph, view.d_head
     candidates: list[Hand] = []
     limb = np.empty((0, 3))  # surface points along accepted hands' routes
     cut_arm = np.zeros(g.n, bool)
     for e in sorted(extremities, key=lambda n: -d_head[n]):
-        if cut_h is not None and view.h_nodes[e] < 0.5 * top \
-                and abs(view.lat[e] - view.lat_mid) < 0.11 * top:
+        if _on_legs(view, e):
             debug.append(("leg", e))
-            continue  # a leg, seen down to where the image or the cut ends it
-        if cut_h is not None and view.h_nodes[e] < cut_h + 0.06:
-            debug.append(("leg", e))
-            continue  # a leg stump at the cut
+            continue  # a leg, seen down to where the image or the cut ends it, or its stump
         path = path_to(view.pred, e)
         if len(limb) and (gk.nearest_sq_distance(limb, g.points[e]) < 0.07 ** 2
                           or runs_along(limb, g.points[path], d_head[path], float(d_head[e]))):
@@ -103,6 +100,13 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
     torso_depth = float(ik.masked_median(g.points[:, 2], torso_sel if np.any(torso_sel)
                                          else view.body))
     near_nodes = (g.points[:, 2] < torso_depth - near_margin_m) & view.allowed
+    # and parts the depth jumps cut off the body at its own depth (an arm hanging behind
+    # the other forearm), away from the head: looked at as ends of the body, not as parts
+    # held out before it
+    behind = ~np.isfinite(d_head) & view.allowed & ~near_nodes
+    gk.within(g.points, view.head_p, 1.1, behind)
+    behind &= np.sum((g.points - view.head_p) ** 2, axis=1) > CUT_OFF_MIN_FROM_HEAD_M ** 2
+    near_nodes |= behind
     gk.within(g.points, view.head_p, 1.1, near_nodes)
     if not np.any(near_nodes):
         return candidates
@@ -111,6 +115,7 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
         nodes = np.nonzero(lab_near == c)[0]
         if len(nodes) < 4:
             continue
+        held_out = not np.all(behind[nodes])
         if np.any(cut_arm[nodes]):
             debug.append(("near_cut", len(nodes)))
             continue  # a raised arm whose hand the border cuts: no hand in view
@@ -120,15 +125,24 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
         tip = int(nodes[np.argmin(g.points[nodes, 2])])
         if not np.any(np.isfinite(d_head[nodes])):
             tip = far_end(g.points[nodes], nodes, view.head_p, up, lateral_axis, height)
+        if not held_out and _on_legs(view, tip):
+            debug.append(("cut_off_leg", len(nodes)))
+            continue  # a piece of thigh or knee the depth jumps cut off
         overlapping = [h for h in candidates if np.any(near_px[h.pixels])]
         if np.isfinite(d_head[tip]) and any(h.d_head >= d_head[tip] - 0.05 for h in overlapping):
             continue  # a branch runs on beyond this part: its end is the hand
         region = np.zeros(g.n, bool)
         region[nodes] = True
         d_tip = g.distances(tip, limit=HAND_REACH_M + 0.01)
-        hand, why = grow(tip, region, False, False, d_tip)
+        hand, why = grow(tip, region, False, not held_out, d_tip)  # a cut-off arm: elongated
         debug.append(("near_hand" if hand is not None else "near_not_hand", len(nodes), why))
         if hand is None:
+            continue
+        if not held_out:  # an arm cut off at the body's depth: ranked after the body's ends
+            debug.append(("cut_off_hand", len(nodes), hand.p_camera.copy()))
+            hand.terminal = False
+            hand.route = sample_route(np.vstack([view.head_p, hand.p_camera]), np.array([1, 0]))
+            candidates.append(hand)
             continue
         # a part touching one found before it in the image is the same arm (a fist held
         # out and the strip of forearm behind it): the nearer to the camera stays
@@ -147,6 +161,15 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
         hand.route = sample_route(np.vstack([view.head_p, hand.p_camera]), np.array([1, 0]))
         candidates.append(hand)
     return candidates
+
+
+def _on_legs(view: BodyView, node: int) -> bool:
+    """The leg tests of `branch_hands` for one node (no floor known: False)."""
+    if view.cut_h is None:
+        return False
+    return bool((view.h_nodes[node] < 0.5 * view.top
+                 and abs(view.lat[node] - view.lat_mid) < 0.11 * view.top)
+                or view.h_nodes[node] < view.cut_h + 0.06)
 
 
 def choose(candidates: list[Hand], d_tips: np.ndarray, ext_row: dict[int, int],

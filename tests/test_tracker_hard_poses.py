@@ -78,3 +78,29 @@ def test_an_arm_whose_fist_the_border_cuts_gives_no_hand_on_its_forearm():
     assert rim.any()
     err, false = _errors(rf, HandTracker().update(rf.frame))
     assert err["left"] < 0.05 and not false
+
+
+@pytest.mark.parametrize("body, xy, heading, yaw, left, right, side", [
+    # a hand hanging behind the other, bent forearm: the depth jump at that forearm cuts
+    # the hanging arm off the body, at the body's own depth
+    ((1.692, 1.005, 1.049, 0.992), (1.517, 0.050), 135.4, 3.7,
+     ([36.9, 5.3, -2.0, 76.8], -210.9, "palm"), ([16.4, 15.2, 1.2, 6.9], 10.5, "palm"), "right"),
+    ((1.706, 1.019, 1.000, 1.162), (1.911, -0.138), 217.8, 9.6,
+     ([69.1, 15.3, 10.1, 64.8], 32.8, "palm"), ([60.6, 18.9, -24.0, 85.1], 163.7, "palm"), "left"),
+])
+def test_an_arm_cut_off_the_body_at_its_own_depth_is_looked_at(body, xy, heading, yaw, left,
+                                                                right, side):
+    """An arm behind the other arm is cut off the body graph by the depth jump along that
+    arm but lies at the body's depth, so neither the geodesic search nor the one for parts
+    held out before the body saw it (poses of two misses of a 1000-frame probe). Its far
+    end is now a candidate, at the true hand; it is ranked after the body's ends, and with
+    most noise draws one of those is still chosen (it was in 1 and 5 of 8 draws)."""
+    for seed in range(4):
+        rf, _, _ = _scene(body, xy, heading, yaw, left, right, seed)
+        tracker = HandTracker()
+        tracker.update(rf.frame)
+        T = np.linalg.inv(rf.frame.T_world_camera)
+        truth = T[:3, :3] @ rf.hands[side].centre + T[:3, 3]
+        cut_off = [d[2] for d in tracker.debug if d[0] == "cut_off_hand"]
+        assert rf.in_view(side) and cut_off, seed
+        assert min(np.linalg.norm(p - truth) for p in cut_off) < 0.06, seed
