@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 Grow = Callable[..., "tuple[Hand | None, str]"]
 CUT_OFF_MIN_FROM_HEAD_M = 0.30  # parts cut off the body nearer the head are the head's
+STUB_M = 0.10  # a branch end this near a cut-off arm is the stub it was cut from
 
 
 @dataclass
@@ -138,9 +139,13 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
         debug.append(("near_hand" if hand is not None else "near_not_hand", len(nodes), why))
         if hand is None:
             continue
-        if not held_out:  # an arm cut off at the body's depth: ranked after the body's ends
+        if not held_out:  # an arm cut off at the body's depth: an end of the body
             debug.append(("cut_off_hand", len(nodes), hand.p_camera.copy()))
-            hand.terminal = False
+            # the body's end where the cut fell (the arm's stub at the shoulder) is no hand
+            pts = g.points[nodes]
+            candidates = [h for h in candidates if h.priority or h.tip is None
+                          or gk.nearest_sq_distance(pts, h.tip) > STUB_M ** 2]
+            hand.terminal = True  # ranked as the body's ends are
             hand.route = sample_route(np.vstack([view.head_p, hand.p_camera]), np.array([1, 0]))
             candidates.append(hand)
             continue

@@ -93,8 +93,9 @@ def test_an_arm_cut_off_the_body_at_its_own_depth_is_looked_at(body, xy, heading
     """An arm behind the other arm is cut off the body graph by the depth jump along that
     arm but lies at the body's depth, so neither the geodesic search nor the one for parts
     held out before the body saw it (poses of two misses of a 1000-frame probe). Its far
-    end is now a candidate, at the true hand; it is ranked after the body's ends, and with
-    most noise draws one of those is still chosen (it was in 1 and 5 of 8 draws)."""
+    end is now a candidate, at the true hand, and the body's end where the cut fell (the
+    arm's stub) is dropped; with some noise draws another end of the body is still chosen
+    over it (it is chosen in 4 and 7 of 8 draws)."""
     for seed in range(4):
         rf, _, _ = _scene(body, xy, heading, yaw, left, right, seed)
         tracker = HandTracker()
