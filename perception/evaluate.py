@@ -28,7 +28,7 @@ from perception.noise import TofNoise
 from perception.pipeline import Perception
 from perception.poses import sample_front, torso_distance
 from perception.posture import PostureClassifier
-from perception.posture_features import hand_crop
+from perception.posture_features import amplitude_features, hand_crop, shape_features
 from perception.scene import RESOLUTIONS, SceneConfig, SceneRenderer
 from perception.tracker import apply_surface_bias
 
@@ -158,10 +158,12 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
                 orient.append(_angle_deg(match.R_world, Rg))
             depth_c, amp_c = (hand_crop(rf.frame.depth, *match.pixels),
                               hand_crop(rf.frame.amplitude, *match.pixels))
+            x = shape_features(depth_c)  # the depth crop's features, for both of ours
             for name, (label, _) in (
                     ("sift_bow_svm", classifiers["sift_bow_svm"].predict(amp_c)),
-                    ("ours", classifiers["ours"].predict(depth_c, amp_c)),
-                    ("ours_depth_only", classifiers["ours"].predict(depth_c))):
+                    ("ours", classifiers["ours"].predict_features(
+                        x, amplitude_features(depth_c, amp_c))),
+                    ("ours_depth_only", classifiers["ours"].predict_features(x))):
                 posture_hits[name][gt.posture][0] += label == gt.posture
                 posture_hits[name][gt.posture][1] += 1
         if examples is not None and len(examples) < 6 and i % 5 == 0 and detected:

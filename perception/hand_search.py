@@ -105,7 +105,6 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
     # the other forearm), away from the head: looked at as ends of the body, not as parts
     # held out before it
     behind = ~np.isfinite(d_head) & view.allowed & ~near_nodes
-    gk.within(g.points, view.head_p, 1.1, behind)
     behind &= np.sum((g.points - view.head_p) ** 2, axis=1) > CUT_OFF_MIN_FROM_HEAD_M ** 2
     near_nodes |= behind
     gk.within(g.points, view.head_p, 1.1, near_nodes)
@@ -143,8 +142,8 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
             debug.append(("cut_off_hand", len(nodes), hand.p_camera.copy()))
             # the body's end where the cut fell (the arm's stub at the shoulder) is no hand
             pts = g.points[nodes]
-            candidates = [h for h in candidates if h.priority or h.tip is None
-                          or gk.nearest_sq_distance(pts, h.tip) > STUB_M ** 2]
+            candidates = [h for h in candidates
+                          if h.priority or gk.nearest_sq_distance(pts, h.tip) > STUB_M ** 2]
             hand.terminal = True  # ranked as the body's ends are
             hand.route = sample_route(np.vstack([view.head_p, hand.p_camera]), np.array([1, 0]))
             candidates.append(hand)

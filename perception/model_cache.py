@@ -90,7 +90,8 @@ def default_posture_model(operators: int = 48, frames: int = 24) -> PostureClass
                               " x noise 0, 5, 10 mm")
         return clf
 
-    return _load_or_train(path, _cached_posture, lambda p, m: _save(p, m, "posture"), "posture",
+    return _load_or_train(path, lambda p: _loaded(PostureClassifier, p),
+                          lambda p, m: _save(p, m, "posture"), "posture",
                           "synthetic crops", train)
 
 
@@ -133,16 +134,8 @@ def default_centre_model(operators: int = 48, frames: int = 24):
                                 f"{len(RESOLUTIONS)} resolutions x noise 0, 5, 10 mm")
         return model
 
-    def load(p: Path):
-        if not p.is_file():
-            return None
-        try:
-            return CentreModel.load(p)
-        except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
-            return None
-
-    return _load_or_train(path, load, lambda p, m: _save(p, m, "centre"), "hand-centre",
-                          "synthetic hands", train)
+    return _load_or_train(path, lambda p: _loaded(CentreModel, p),
+                          lambda p, m: _save(p, m, "centre"), "hand-centre", "synthetic hands", train)
 
 
 def train_centre(crops) -> CentreModel:
@@ -154,11 +147,14 @@ def train_centre(crops) -> CentreModel:
                              [c.hand for c in crops], np.array([c.centre_camera for c in crops]))
 
 
-def _cached_posture(path: Path) -> PostureClassifier | None:
+def _loaded(cls, path: Path):
+    """`cls.load(path)` (a model class with its own file format), or None when the file is
+    missing, stale or broken (then it is trained again).
+    """
     if not path.is_file():
         return None
     try:
-        return PostureClassifier.load(path)
+        return cls.load(path)
     except Exception:  # noqa: BLE001 - a stale or broken cache: retrain
         return None
 
