@@ -52,6 +52,23 @@ def late_oracle_tp(seqs, lags=(1, 2, 3)) -> dict:
     return out
 
 
+def tolerant_rates(labels: list[np.ndarray], pred: np.ndarray, tol: int) -> dict:
+    """`_rates` with a boundary tolerance of `tol` frames: a frame within `tol` frames of a
+    change of the true state counts as right when its label is one the truth holds within
+    `tol` frames of it (the way temporal segmentations are scored when the boundary itself
+    is uncertain: here a min-jerk phase begins and ends at rest). Elsewhere as `_rates`.
+    """
+    y = np.concatenate(labels)
+    ok = np.zeros(len(y), bool)
+    off = 0
+    for lab in labels:
+        n = len(lab)
+        for d in range(-tol, tol + 1):
+            ok[off:off + n] |= pred[off:off + n] == lab[np.clip(np.arange(n) + d, 0, n - 1)]
+        off += n
+    return _rates(y, np.where(ok, y, pred))
+
+
 def _online(clf, seqs, debounce=None) -> np.ndarray:
     """Frame labels of each sequence run online (a debounced null keeps the previous label)."""
     if debounce is None:
@@ -88,15 +105,24 @@ def five_state_depth(quick: bool = False) -> dict:
     res = {}
     for name, fb in (("with_rbf", True), ("without_rbf", False)):
         clf = FiveStateClassifier(FiveStateConfig(feedback=fb)).fit(train_a, train_b if fb else None)
-        res[name] = _rates(y, _online(clf, test))
+        p = _online(clf, test)
+        res[name] = _rates(y, p)
         res[name + "_debounced"] = _rates(y, _online(clf, test, (7, 5)))
+        if fb:
+            res["with_rbf_boundary_tolerance"] = {
+                str(t): tolerant_rates([lab for _, lab in test], p, t) for t in (1, 2)}
     # the same, saying each frame's state LOOK_AHEAD frames later (scored against that frame)
     y_lag = np.concatenate([lagged(lab, LOOK_AHEAD) for _, lab in test])
     res["look_ahead_frames"] = LOOK_AHEAD
     for name, fb in (("with_rbf", True), ("without_rbf", False)):
         clf = FiveStateClassifier(FiveStateConfig(feedback=fb, lag=LOOK_AHEAD)).fit(
             train_a, train_b if fb else None)
-        res[name + "_look_ahead"] = _rates(y_lag, _online(clf, test))
+        p = _online(clf, test)
+        res[name + "_look_ahead"] = _rates(y_lag, p)
+        if fb:
+            res["with_rbf_look_ahead_boundary_tolerance"] = {
+                str(t): tolerant_rates([lagged(lab, LOOK_AHEAD) for _, lab in test], p, t)
+                for t in (1, 2)}
     res["late_oracle_tp"] = late_oracle_tp(test)
     pf_ms = np.concatenate([s.pf_ms for s in test_s])
     res["arm_angles_deg"] = {"particle_filter": angle_errors_deg(test_s, "q_pf"),
@@ -244,6 +270,15 @@ def markdown(res: dict) -> str:
         d = fs["with_rbf_look_ahead"][s]
         lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
                      f"| {d['tp']} / {d['fp']} | {sk['with_rbf'][s]['tp']} |")
+    tol, tol_la = fd["with_rbf_boundary_tolerance"], fd["with_rbf_look_ahead_boundary_tolerance"]
+    la = fd["look_ahead_frames"]
+    lines += ["", "with RBF, a frame within 1 or 2 frames of a true change right when its label is "
+              "one the truth holds that near (boundary tolerance), TP / FP", "",
+              "| state | online, 1 frame | online, 2 frames | "
+              f"{la} frames late, 1 frame | {la} frames late, 2 frames |",
+              "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {s} | " + " | ".join(f"{t[k][s]['tp']} / {t[k][s]['fp']}" for t in (tol, tol_la)
+                                      for k in ("1", "2")) + " |" for s in STATES]
     late = fd["late_oracle_tp"]
     lines += ["", "ceiling: TP of the true states reported late (a causal classifier's latency)", "",
               "| state | " + " | ".join(f"{k} frame{'s' if k != '1' else ''} late" for k in late) + " |",

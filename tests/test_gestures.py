@@ -361,3 +361,20 @@ def test_the_top_view_node_forgets_the_trays_of_a_robot_gone_silent():
     assert node.recognizer._trays == {"right": True, "left": False}
     out = node.process(frame(1.5))  # 1.5 s after the last RobotState
     assert node.recognizer._trays is None and out.step.event == ""
+
+
+def test_a_boundary_tolerance_forgives_a_shift_within_it_and_only_that():
+    """Labels one frame late are all right with a 1-frame tolerance; two frames late, the
+    second frame of each phase is still wrong (TP = (L - 1) / L); a wrong label far from
+    any change is wrong whatever the tolerance."""
+    from perception.eval_gestures import tolerant_rates
+    from perception.five_state import lagged
+
+    lab = np.repeat([0, 1, 2, 3, 4, 0], [10, 5, 10, 10, 5, 10])
+    one = tolerant_rates([lab], lagged(lab, 1), 1)
+    assert all(r["tp"] == 1.0 and r["fp"] == 0.0 for r in one.values())
+    two = tolerant_rates([lab], lagged(lab, 2), 1)
+    assert two["preparation"]["tp"] == 0.8 and two["pointing"]["tp"] == 0.9
+    far = lab.copy()
+    far[2] = 3  # idle labelled hello, 8 frames from the first change
+    assert tolerant_rates([lab], far, 2)["idle"]["tp"] == 0.95
