@@ -113,7 +113,7 @@ def _dot(a, b):
 
 
 @njit(cache=True, nogil=True)
-def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx, fy,
+def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, smooth, rays, fx, fy,
                   reach, nb, lo, hi, wrist_default, need_elongated, noise_sigma_1m,
                   min_area, max_area, border_fraction):
     """The hand grown from node `tip` (see `HandTracker._hand_from_tip`).
@@ -181,6 +181,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
     dd = np.empty(cap)
     area_px = np.empty(cap)
     p = np.empty((cap, 3))
+    ps = np.empty((cap, 3))  # the same pixels at the filtered depth (axis, width profile)
     k = 0
     for a in range(m):
         node = near[a]
@@ -198,13 +199,17 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
                     cc[k] = c
                     dd[k] = d_tip[node]
                     area_px[k] = (z / fx) * (z / fy)
+                    zs = smooth[r, c]
+                    if not (np.isfinite(zs) and abs(zs - zref) < tol):
+                        zs = z  # the filter's value of a rim pixel can be the background's
                     for e in range(3):
                         p[k, e] = rays[r, c, e] * z
+                        ps[k, e] = rays[r, c, e] * zs
                     k += 1
     if k < 5:
         return 4, 0.0, z3, no_r, z3, 0.0, empty, empty
     # the branch axis: principal direction of hand + forearm, pointing to the forearm
-    mean, cov = _moments(p[:k], area_px[:k], np.ones(k, np.bool_))
+    mean, cov = _moments(ps[:k], area_px[:k], np.ones(k, np.bool_))
     _, vecs = eigh3(cov)
     axis = np.empty(3)
     for j in range(3):
@@ -216,7 +221,7 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
         n_far += far[i]
     ref = mean
     if n_far >= 3:
-        ref, _ = _moments(p[:k], np.ones(k), far)
+        ref, _ = _moments(ps[:k], np.ones(k), far)
     if (ref[0] - tip_p[0]) * axis[0] + (ref[1] - tip_p[1]) * axis[1] \
             + (ref[2] - tip_p[2]) * axis[2] < 0:
         for j in range(3):
@@ -224,8 +229,8 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, rays, fx
     along = np.empty(k)
     lo_a = np.inf
     for i in range(k):
-        along[i] = ((p[i, 0] - tip_p[0]) * axis[0] + (p[i, 1] - tip_p[1]) * axis[1]
-                    + (p[i, 2] - tip_p[2]) * axis[2])
+        along[i] = ((ps[i, 0] - tip_p[0]) * axis[0] + (ps[i, 1] - tip_p[1]) * axis[1]
+                    + (ps[i, 2] - tip_p[2]) * axis[2])
         lo_a = min(lo_a, along[i])
     # width profile: metric area per cm along the axis, from the most distal point; the
     # wrist is where the sections stay clearly narrower (< 70 %) than the widest before

@@ -25,6 +25,7 @@ from perception.datasets import tracked_crops
 from perception.noise import TofNoise
 from perception.posture import MODEL_FORMAT, PostureClassifier
 from perception.scene import RENDER_VERSION
+from perception.tracker import TRACKER_VERSION
 
 if TYPE_CHECKING:
     from perception.centre_model import CentreModel
@@ -50,7 +51,7 @@ def model_file(name: str) -> str:
     code.
     """
     if name == "posture":
-        return f"posture_shape_svm_v{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
+        return f"posture_shape_svm_v{MODEL_FORMAT}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
     if name == "assembly":
         from perception.assembly_depth import TopView
         from perception.assembly_hmm import FEATURE_VERSION
@@ -59,9 +60,9 @@ def model_file(name: str) -> str:
     if name == "centre":
         from perception.centre_model import MODEL_FORMAT as CENTRE_FORMAT
 
-        return f"centre_hgb_v{CENTRE_FORMAT}_p{MODEL_FORMAT}_r{RENDER_VERSION}.joblib"
+        return f"centre_hgb_v{CENTRE_FORMAT}_p{MODEL_FORMAT}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
     if name == "five-state":
-        return f"five_state_depth_v{FIVE_STATE_VERSION}_r{RENDER_VERSION}.joblib"
+        return f"five_state_depth_v{FIVE_STATE_VERSION}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
     raise ValueError(f"unknown model {name!r}")
 
 

@@ -38,6 +38,10 @@ from perception.geodesic import BodyGraph, build_graph, local_maxima
 from perception.hand_choice import HAND_REACH_M, head_node, head_part
 from perception.hand_search import BodyView, branch_hands, choose, near_hands
 
+# bump when the hands the tracker gives change (their pixels, centroids): the default
+# posture, centre and five-state models are trained on them and carry it in their names
+TRACKER_VERSION = 2
+
 
 @dataclass
 class TrackerConfig:
@@ -219,7 +223,7 @@ class HandTracker:
 
         def grow(tip, allowed, connected, need_elongated, d_tip):
             hand = self._hand_from_tip(frame, graph, tip, raw, allowed, connected, hand_len,
-                                       need_elongated, d_tip)
+                                       need_elongated, d_tip, depth_s)
             return hand, self._why
 
         self.debug = []  # why each candidate was kept or not (diagnostics)
@@ -360,8 +364,8 @@ class HandTracker:
 
     def _hand_from_tip(self, frame: DepthFrame, graph: BodyGraph, tip: int, raw: np.ndarray,
                        allowed: np.ndarray, connected: bool, hand_len: float = 0.19,
-                       need_elongated: bool = True, d_tip: np.ndarray | None = None
-                       ) -> Hand | None:
+                       need_elongated: bool = True, d_tip: np.ndarray | None = None,
+                       smooth: np.ndarray | None = None) -> Hand | None:
         """The hand at the end of a branch: pixels from the tip up to the wrist.
 
         The nodes within `HAND_REACH_M` (geodesic) of the tip and near the branch's line
@@ -373,6 +377,13 @@ class HandTracker:
         found, edge-on: one hand length); refused when cut by the image border or of no
         hand's area. Centroid, and axes by PCA with the normal toward the camera. The
         work is `perception.hand_kernels.hand_from_tip`; `self._why` says why not.
+
+        `smooth` (the filtered frame; default `raw`) places the pixels for the axis and the
+        width profile: the raw range noise (53 mm at 2.3 m with 10 mm at 1 m) smears a far
+        hand's points along the ray, and its profile with them, and the wrist was found
+        in the fingers or behind the fist. Membership, centroid and normal stay on the
+        raw depth: the 5x5 median moves a near hand's rim (its centroid p95 at 1.3-1.7 m
+        rose from 12 to 18 mm on it).
         """
         cfg = self.config
         reach = HAND_REACH_M
@@ -384,7 +395,9 @@ class HandTracker:
         status, value, centroid, R, axis, area, rr, cc = hk.hand_from_tip(
             graph.points, graph.rows, graph.cols, graph.stride, np.ascontiguousarray(d_tip),
             np.ascontiguousarray(allowed, dtype=np.bool_), int(tip),
-            np.ascontiguousarray(raw, dtype=np.float32), self._rays, float(k.fx), float(k.fy),
+            np.ascontiguousarray(raw, dtype=np.float32),
+            np.ascontiguousarray(raw if smooth is None else smooth, dtype=np.float32),
+            self._rays, float(k.fx), float(k.fy),
             reach, nb, lo, hi, int(round(hand_len / 0.01)), bool(need_elongated),
             cfg.noise_sigma_1m, cfg.min_hand_px_area_m2, cfg.max_hand_px_area_m2,
             cfg.border_max_fraction)

@@ -16,15 +16,16 @@ from perception.scene import Camera, SceneConfig, SceneRenderer
 from perception.tracker import HandTracker
 
 
-def _scene(body, xy, heading_deg, yaw_deg, left, right, seed=0):
-    """(rendered frame, operator, pose) of one front view at 224x171 with 5 mm noise."""
+def _scene(body, xy, heading_deg, yaw_deg, left, right, seed=0, resolution="224x171",
+           noise_m=0.005):
+    """(rendered frame, operator, pose) of one front view (224x171, 5 mm noise at 1 m)."""
     d = np.radians
     op = Operator(Anthropometry(*body))
     pose = BodyPose(np.array([xy[0], xy[1], -0.75]), d(heading_deg), d(yaw_deg),
                     ArmPose(d(left[0]), d(left[1]), left[2]),
                     ArmPose(d(right[0]), d(right[1]), right[2]))
-    cam = Camera.front("224x171", operator_x=xy[0], height=1.3, look_at_z=1.15)
-    rf = SceneRenderer(cam, SceneConfig(noise=TofNoise(sigma_1m=0.005))).render(
+    cam = Camera.front(resolution, operator_x=xy[0], height=1.3, look_at_z=1.15)
+    rf = SceneRenderer(cam, SceneConfig(noise=TofNoise(sigma_1m=noise_m))).render(
         op, pose, rng=np.random.default_rng(seed))
     return rf, op, pose
 
@@ -105,3 +106,26 @@ def test_an_arm_cut_off_the_body_at_its_own_depth_is_looked_at(body, xy, heading
         cut_off = [d[2] for d in tracker.debug if d[0] == "cut_off_hand"]
         assert rf.in_view(side) and cut_off, seed
         assert min(np.linalg.norm(p - truth) for p in cut_off) < 0.06, seed
+
+
+@pytest.mark.parametrize("body, xy, heading, yaw, left, right", [
+    ((1.670, 1.006, 1.080, 0.964), (2.560, -0.015), 165.1, -10.2,
+     ([57.0, 0.7, 25.8, 101.1], -85.9, "fist"), ([111.5, 11.8, 31.5, 88.7], 22.5, "fist")),
+    ((1.551, 1.023, 0.929, 1.081), (2.355, 0.092), 154.9, -7.0,
+     ([-10.9, 10.9, 4.2, 94.0], 118.8, "fist"), ([118.1, 68.6, 4.3, 12.0], 31.8, "fist")),
+])
+def test_a_far_raised_fist_in_strong_noise_is_cut_at_its_wrist(body, xy, heading, yaw, left, right):
+    """2.4-2.6 m away at 10 mm noise (53-68 mm there): the raw range noise smeared the hand's
+    points along the ray and its width profile with them, and the wrist was found behind
+    the fist, its centroid 9-16 cm from the truth in 2 and 4 of these 8 draws (poses of
+    two misses of a 600-frame probe at 320x240). The profile is now read on the filtered
+    depth. (In one draw another part is chosen: a miss of the choice, not of the cut.)"""
+    errs = []
+    for seed in range(8):
+        rf, _, _ = _scene(body, xy, heading, yaw, left, right, seed, "320x240", 0.010)
+        err, _ = _errors(rf, HandTracker().update(rf.frame))
+        assert rf.in_view("right")
+        errs.append(err["right"])
+    errs = np.array(errs)
+    found = errs[errs < 0.30]
+    assert len(found) >= 7 and found.max() < 0.07, np.round(errs, 3)
