@@ -40,8 +40,13 @@ def operator(index: int) -> Operator:
 
 def tracked_crops(operators: list[int], frames_per_operator: int, resolution: str = "224x171",
                   noise: TofNoise | None = None, seed: int = 0,
-                  distance: tuple[float, float] = (1.2, 2.5)) -> Iterator[CropSample]:
-    """Crops of the hands the tracker finds and matches (within 6 cm) to a true hand."""
+                  distance: tuple[float, float] = (1.2, 2.5),
+                  candidates: list | None = None) -> Iterator[CropSample]:
+    """Crops of the hands the tracker finds and matches (within 6 cm) to a true hand. With
+    a list `candidates`, every candidate the tracker weighed in those frames is appended to
+    it: (its `candidate_model.features` row, its distance to the nearest true hand's centre
+    [m]), what `model_cache.train_ranker` learns from.
+    """
     noise = TofNoise() if noise is None else noise
     for op_i in operators:
         op = operator(op_i)
@@ -49,7 +54,13 @@ def tracked_crops(operators: list[int], frames_per_operator: int, resolution: st
         for _ in range(frames_per_operator):
             s = sample_front(rng, resolution, op, distance)
             rf = SceneRenderer(s.camera, SceneConfig(noise=noise)).render(op, s.pose, rng=rng)
-            res = HandTracker().update(rf.frame)
+            tracker = HandTracker()
+            res = tracker.update(rf.frame)
+            if candidates is not None:
+                T_cw = np.linalg.inv(rf.frame.T_world_camera)
+                truth = [T_cw[:3, :3] @ t.centre + T_cw[:3, 3] for t in rf.hands.values()]
+                candidates += [(x, min(float(np.linalg.norm(h.p_camera - c)) for c in truth))
+                               for h, x in tracker.candidate_rows()]
             for hand in res.hands.values():
                 if not hand.detected:
                     continue

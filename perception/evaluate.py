@@ -2,7 +2,8 @@
 
 Posture classifiers (the seed's SIFT-BoW-SVM and ours) and the hand-centre model
 are trained on crops the tracker produced for training operators (numbers
-0..n_train-1) over every resolution and noise level; every run then renders
+0..n_train-1) over every resolution and noise level, and the candidate ranking
+(`candidate_model`) on every candidate it weighed there; every run then renders
 operators never used for training (numbers from 1000 on). The centre error is
 reported for the learnt centre and, beside it, for the constant surface offset
 (`tracker.apply_surface_bias`) on the same hands. A hand counts for the detection rate when it
@@ -10,6 +11,8 @@ lies wholly in the image and does not touch the torso (8 cm); hands closer to
 the torso are reported apart (the geodesic method's weak spot), and so are hands
 whose tip, wrist and centre lie in the image but part of which crosses its
 border (the tracker refuses a blob cut by the border: its centre would be off).
+The detection rate is given with the ranking and, on the same frames, with the
+tracker's fixed rules for the choice.
 """
 
 from __future__ import annotations
@@ -21,9 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from perception.candidate_model import CandidateModel
 from perception.centre_model import CentreModel
 from perception.datasets import operator, tracked_crops
-from perception.model_cache import train_centre
+from perception.model_cache import train_centre, train_ranker
 from perception.noise import TofNoise
 from perception.pipeline import Perception
 from perception.poses import sample_front, torso_distance
@@ -62,23 +66,24 @@ def _noise(mm: float) -> TofNoise:
     return TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
 
 
-def train_models(cfg: EvalConfig, progress=None) -> tuple[dict[str, PostureClassifier], CentreModel]:
-    """Both posture classifiers and the centre model, trained on the same tracked crops of
-    the training operators.
+def train_models(cfg: EvalConfig, progress=None
+                 ) -> tuple[dict[str, PostureClassifier], CentreModel, CandidateModel]:
+    """Both posture classifiers, the centre model and the candidate ranking, trained on the
+    same tracked frames of the training operators.
     """
-    crops = []
+    crops, candidates = [], []
     ops = list(range(cfg.train_operators))
     for res in cfg.resolutions:
         for mm in cfg.noises_mm:
             crops += list(tracked_crops(ops, cfg.train_frames_per_operator, res, _noise(mm),
-                                        seed=cfg.seed))
+                                        seed=cfg.seed, candidates=candidates))
             if progress:
                 progress(f"training crops {res} {mm:g} mm: {len(crops)}")
     labels = [c.posture for c in crops]
     sift = PostureClassifier("sift_bow_svm").fit([c.amplitude for c in crops], labels)
     ours = PostureClassifier("shape_svm").fit([c.depth for c in crops], labels,
                                               amplitudes=[c.amplitude for c in crops])
-    return {"sift_bow_svm": sift, "ours": ours}, train_centre(crops)
+    return {"sift_bow_svm": sift, "ours": ours}, train_centre(crops), train_ranker(candidates)
 
 
 def _angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
@@ -94,10 +99,14 @@ def _pct(values: list[float], qs=(50, 95)) -> dict[str, float | None]:
 
 def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
             classifiers: dict[str, PostureClassifier], centre_model: CentreModel | None = None,
-            examples: list | None = None) -> dict:
-    """One (resolution, noise) run over fresh held-out operators."""
+            examples: list | None = None, ranker: CandidateModel | None = None) -> dict:
+    """One (resolution, noise) run over fresh held-out operators. With a `ranker`, the same
+    frames also go through the tracker's rules for the choice (`detection_rate_rules`).
+    """
     rng = np.random.default_rng(cfg.seed * 7919 + int(noise_mm * 10) + len(resolution))
-    ours = Perception(classifiers["ours"], centre=centre_model)
+    ours = Perception(classifiers["ours"], centre=centre_model, ranker=ranker)
+    by_rules = Perception(classifiers["ours"], centre=centre_model) if ranker is not None else None
+    found_rules = 0
     visible = found = near_torso = near_torso_found = on_border = on_border_found = 0
     side_ok = side_n = 0
     centre, centre_15, orient, forearm = [], [], [], []
@@ -115,6 +124,9 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
             stage.setdefault(k, []).append(v)
         dist = float(np.linalg.norm(s.pose.position[:2] - s.camera.T_world_camera[:2, 3]))
         detected = [h for h in res.hands.values() if h.detected]
+        if by_rules is not None:
+            by_rules.reset()
+            detected_rules = [h for h in by_rules.process(rf.frame).hands.values() if h.detected]
         eye = s.camera.T_world_camera[:3, 3]
         for side, gt in rf.hands.items():
             if not rf.in_view(side, whole=False):
@@ -136,6 +148,9 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
                 near_torso_found += match is not None
                 continue
             visible += 1
+            if by_rules is not None:
+                found_rules += any(np.linalg.norm(h.p_world - gt.centre) < 0.10
+                                   for h in detected_rules)
             if match is None:
                 continue
             found += 1
@@ -173,6 +188,8 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         "resolution": resolution, "noise_mm": noise_mm, "frames": cfg.frames_per_run,
         "hands_in_view": visible,
         "detection_rate": round(found / visible, 4) if visible else None,
+        "detection_rate_rules": (round(found_rules / visible, 4) if visible and by_rules is not None
+                                 else None),
         "hands_touching_torso": near_torso,
         "detection_rate_touching_torso": round(near_torso_found / near_torso, 4) if near_torso else None,
         "hands_on_border": on_border,
@@ -196,14 +213,14 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
 def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> dict:
     """All runs; returns the JSON-ready result."""
     t0 = time.time()
-    classifiers, centre_model = train_models(cfg, progress)
+    classifiers, centre_model, ranker = train_models(cfg, progress)
     sift_ms = _classifier_ms(classifiers["sift_bow_svm"], cfg)
     ours_ms = _classifier_ms(classifiers["ours"], cfg)
     runs, examples = [], []
     for res in cfg.resolutions:
         for mm in cfg.noises_mm:
             runs.append(run_one(res, mm, cfg, classifiers, centre_model,
-                                examples=None if len(examples) >= 6 else examples))
+                                examples=None if len(examples) >= 6 else examples, ranker=ranker))
             if progress:
                 r = runs[-1]
                 progress(f"{res} {mm:g} mm: detection {r['detection_rate']}, centre "
@@ -212,7 +229,7 @@ def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> di
                                                    "noises_mm": list(cfg.noises_mm)},
            "posture_ms_per_crop": {"sift_bow_svm": sift_ms, "ours": ours_ms},
            "posture_training": {k: v.meta for k, v in classifiers.items()},
-           "centre_training": centre_model.meta,
+           "centre_training": centre_model.meta, "ranker_training": ranker.meta,
            "wall_s": round(time.time() - t0, 1)}
     if out_dir is not None and examples:
         from perception.draw import example_grid
@@ -238,7 +255,7 @@ def _classifier_ms(clf: PostureClassifier, cfg: EvalConfig) -> float:
 
 def markdown(res: dict) -> str:
     """A short table of the runs."""
-    lines = ["| resolution | noise [mm] | detection | centre p50 / p95 [mm] "
+    lines = ["| resolution | noise [mm] | detection: ranked / rules | centre p50 / p95 [mm] "
              "| at 1.3-1.7 m: learnt / constant offset, p95 [mm] | orientation p50 [deg] "
              "| palm / fist: SIFT-BoW-SVM | palm / fist: ours | palm / fist: ours, depth only "
              "| ms p50 / p99 |",
@@ -247,7 +264,8 @@ def markdown(res: dict) -> str:
         p = r["posture"]
         c15, r15 = r["centre_err_mm_1_3_to_1_7_m"], r["centre_err_mm_constant_offset_1_3_to_1_7_m"]
         lines.append(
-            f"| {r['resolution']} | {r['noise_mm']:g} | {r['detection_rate']} "
+            f"| {r['resolution']} | {r['noise_mm']:g} | {r['detection_rate']} / "
+            f"{r.get('detection_rate_rules')} "
             f"| {r['centre_err_mm']['p50']} / {r['centre_err_mm']['p95']} "
             f"| {c15['p95']} / {r15['p95']} "
             f"| {r['orientation_err_deg']['p50']} "

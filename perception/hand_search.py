@@ -177,8 +177,9 @@ def _on_legs(view: BodyView, node: int) -> bool:
 
 
 def choose(candidates: list[Hand], d_tips: np.ndarray, ext_row: dict[int, int],
-           cfg: TrackerConfig) -> list[Hand]:
-    """The candidates in order of how likely each is a hand, one per limb.
+           cfg: TrackerConfig, scores: list[float] | None = None) -> list[Hand]:
+    """The candidates in order of how likely each is a hand, one per limb: by `scores`
+    (a `candidate_model.CandidateModel`'s, highest first) when given, else by these rules.
 
     Ends of the body first (`hand_choice.terminal`), then all but the smallest (under
     20 cm^2: a far hand seen edge-on, or a stub), then blobs cut off before the body, then
@@ -188,9 +189,12 @@ def choose(candidates: list[Hand], d_tips: np.ndarray, ext_row: dict[int, int],
     are (blobs before the body: nearest to the camera first, a fist held out before the
     strip of forearm behind it).
     """
-    ranked = sorted(candidates, key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
-                                                -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
-                                                h.tip[2] if h.priority else 0.0))
+    if scores is not None:
+        ranked = [candidates[i] for i in np.argsort(-np.asarray(scores, dtype=float), kind="stable")]
+    else:
+        ranked = sorted(candidates, key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
+                                                    -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
+                                                    h.tip[2] if h.priority else 0.0))
     chosen: list[Hand] = []
     for h in ranked:
         if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10

@@ -1,7 +1,7 @@
-"""The default models (posture, hand centre, assembly, five-state): shipped, else trained
-on first use.
+"""The default models (posture, hand centre, hand candidates, assembly, five-state):
+shipped, else trained on first use.
 
-The package ships the four trained by this code (`perception/models/`, made by
+The package ships the five trained by this code (`perception/models/`, made by
 `gesturearm models --retrain --into perception/models`): a fresh install runs
 the demo and the tests without minutes of training first. A model is looked up
 in the cache `$GESTUREARM_CACHE` (default `~/.cache/gesturearm`), then among the
@@ -47,8 +47,8 @@ FIVE_STATE_VERSION = 4  # bump when the training data or the classifier's inputs
 
 
 def model_file(name: str) -> str:
-    """The file name of default model `name` (posture, centre, assembly, five-state) of this
-    code.
+    """The file name of default model `name` (posture, centre, candidates, assembly,
+    five-state) of this code.
     """
     if name == "posture":
         return f"posture_shape_svm_v{MODEL_FORMAT}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
@@ -61,6 +61,10 @@ def model_file(name: str) -> str:
         from perception.centre_model import MODEL_FORMAT as CENTRE_FORMAT
 
         return f"centre_hgb_v{CENTRE_FORMAT}_p{MODEL_FORMAT}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
+    if name == "candidates":
+        from perception.candidate_model import MODEL_FORMAT as CANDIDATE_FORMAT
+
+        return f"candidates_hgb_v{CANDIDATE_FORMAT}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
     if name == "five-state":
         return f"five_state_depth_v{FIVE_STATE_VERSION}_t{TRACKER_VERSION}_r{RENDER_VERSION}.joblib"
     raise ValueError(f"unknown model {name!r}")
@@ -96,15 +100,19 @@ def default_posture_model(operators: int = 48, frames: int = 24) -> PostureClass
                           "synthetic crops", train)
 
 
-def _synthetic_crops(resolutions, operators: int, frames: int, seed: int, desc: str) -> list:
-    """`tracked_crops` of operators 0..`operators`-1 at each resolution and noise 0, 5, 10 mm."""
+def _synthetic_crops(resolutions, operators: int, frames: int, seed: int, desc: str,
+                     candidates: list | None = None) -> list:
+    """`tracked_crops` of operators 0..`operators`-1 at each resolution and noise 0, 5, 10 mm
+    (and their candidates, appended to `candidates`).
+    """
     from tqdm import tqdm
 
     crops = []
     runs = [(res, mm) for res in resolutions for mm in (0.0, 5.0, 10.0)]
     for res, mm in tqdm(runs, desc=desc, unit="run", file=sys.stderr):
         noise = TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
-        crops += list(tracked_crops(list(range(operators)), frames, res, noise, seed=seed))
+        crops += list(tracked_crops(list(range(operators)), frames, res, noise, seed=seed,
+                                    candidates=candidates))
     return crops
 
 
@@ -137,6 +145,40 @@ def default_centre_model(operators: int = 48, frames: int = 24):
 
     return _load_or_train(path, lambda p: _loaded(CentreModel, p),
                           lambda p, m: _save(p, m, "centre"), "hand-centre", "synthetic hands", train)
+
+
+def default_candidate_model(operators: int = 48, frames: int = 16):
+    """Load the cached default hand-candidate ranking (`perception.candidate_model`), or
+    train and cache it (~3 min here): every candidate the tracker weighs in `operators` x
+    `frames` synthetic frames at each resolution and at 0, 5 and 10 mm of depth noise,
+    labelled by the renderer's true hand centres.
+    """
+    from perception.candidate_model import CandidateModel
+    from perception.scene import RESOLUTIONS
+
+    path = cache_dir() / model_file("candidates")
+
+    def train():
+        rows: list = []
+        _synthetic_crops(RESOLUTIONS, operators, frames, 7, "hand candidates", rows)
+        model = train_ranker(rows)
+        model.meta["source"] = (f"synthetic, {operators} operators x {frames} frames x "
+                                f"{len(RESOLUTIONS)} resolutions x noise 0, 5, 10 mm")
+        return model
+
+    return _load_or_train(path, lambda p: _loaded(CandidateModel, p),
+                          lambda p, m: _save(p, m, "candidate"), "hand-candidate",
+                          "synthetic frames", train)
+
+
+def train_ranker(rows):
+    """A candidate model trained on `tracked_crops`' candidate rows (features, distance to
+    the nearest true hand [m]): a hand within `candidate_model.HAND_RADIUS_M`.
+    """
+    from perception.candidate_model import HAND_RADIUS_M, CandidateModel
+
+    return CandidateModel().fit(np.array([x for x, _ in rows]),
+                                np.array([d for _, d in rows]) < HAND_RADIUS_M)
 
 
 def train_centre(crops) -> CentreModel:
@@ -252,7 +294,8 @@ def _lock(path: Path):
 
 
 DEFAULT_MODELS = {"posture": default_posture_model, "centre": default_centre_model,
-                  "assembly": default_assembly_model, "five-state": default_five_state_model}
+                  "candidates": default_candidate_model, "assembly": default_assembly_model,
+                  "five-state": default_five_state_model}
 
 
 def check_names(names: list[str]) -> None:
@@ -273,7 +316,7 @@ def warm(names: list[str] | None = None, jobs: int = 1) -> dict[str, str]:
     from concurrent.futures import ProcessPoolExecutor
 
     # the longest first: the assembly model takes about as long as the two others together
-    order = sorted(names, key=("assembly", "centre", "five-state", "posture").index)
+    order = sorted(names, key=("assembly", "centre", "candidates", "five-state", "posture").index)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {n: pool.submit(_warm_one, n) for n in order}
         return {n: futures[n].result() for n in names}

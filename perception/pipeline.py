@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bridge.messages import HandState
+from perception.candidate_model import CandidateModel
 from perception.centre_model import CentreModel
 from perception.frame import DepthFrame
 from perception.posture import PostureClassifier
@@ -45,12 +46,15 @@ class Perception:
     """Tracker + posture classifier + centre model; keeps the tracker's state between frames.
 
     Without a centre model the hand's centre is its surface centroid pushed back by the
-    constant rule (`tracker.apply_surface_bias`, by the reported posture).
+    constant rule (`tracker.apply_surface_bias`, by the reported posture). `ranker` (a
+    `candidate_model.CandidateModel`) picks the tracker's hands among its candidates;
+    without one, `hand_search.choose`'s rules do.
     """
 
     def __init__(self, posture: PostureClassifier | None = None,
-                 config: TrackerConfig | None = None, centre: CentreModel | None = None):
-        self.tracker = HandTracker(config)
+                 config: TrackerConfig | None = None, centre: CentreModel | None = None,
+                 ranker: CandidateModel | None = None):
+        self.tracker = HandTracker(config, ranker)
         self.posture = posture
         self.centre = centre
         self.seq = 0

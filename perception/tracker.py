@@ -33,6 +33,8 @@ import numpy as np
 
 from perception import hand_kernels as hk
 from perception import image_kernels as ik
+from perception.candidate_model import CandidateModel
+from perception.candidate_model import features as candidate_features
 from perception.frame import DepthFrame
 from perception.geodesic import BodyGraph, build_graph, local_maxima
 from perception.hand_choice import HAND_REACH_M, head_node, head_part
@@ -129,8 +131,9 @@ def _rot_to_quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
 class HandTracker:
     """Stateful tracker (remembers the previous hands for left/right association)."""
 
-    def __init__(self, config: TrackerConfig | None = None):
+    def __init__(self, config: TrackerConfig | None = None, ranker: CandidateModel | None = None):
         self.config = config or TrackerConfig()
+        self.ranker = ranker  # scores the hand candidates; None: `hand_search.choose`'s rules
         self.background: np.ndarray | None = None
         self._prev: dict[str, np.ndarray] = {}
         self._rays_key = None
@@ -138,6 +141,14 @@ class HandTracker:
         self._no_image_f32 = np.zeros((1, 1), np.float32)  # the kernel's unused background
         self._lat_key = None
         self._lat = None
+        self._candidates: tuple = ([], None, None, 0.0)
+
+    def candidate_rows(self) -> list[tuple[Hand, np.ndarray]]:
+        """The last frame's hand candidates (before the choice, camera frame) with their
+        `candidate_model.features` rows: what a `CandidateModel` is trained on.
+        """
+        cands, head, up, top = self._candidates
+        return [(h, candidate_features(h, head, up, top)) for h in cands]
 
     def set_background(self, frames: list[np.ndarray]) -> None:
         """Learn the static scene from depth images without the operator: the per-pixel
@@ -198,6 +209,7 @@ class HandTracker:
         cfg = self.config
         t0 = time.perf_counter()
         ms: dict[str, float] = {}
+        self._candidates = ([], None, None, 0.0)
         # a 5x5 median against range noise and flying pixels: noisy depth makes geodesic
         # paths zigzag (3x too long at 2.5 m with ToF noise)
         raw = ik.finite_depth(np.ascontiguousarray(frame.depth, dtype=np.float32))
@@ -237,8 +249,13 @@ class HandTracker:
                                 view.top if with_floor else 1.75)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
-        hands = self._associate(frame, choose(candidates, d_tips, ext_row, cfg)[:2], view.head_p,
-                                lateral_axis)
+        self._candidates = (candidates, view.head_p, up, view.top)
+        scores = None
+        if self.ranker is not None and candidates:
+            scores = [self.ranker.score(candidate_features(h, view.head_p, up, view.top))
+                      for h in candidates]
+        hands = self._associate(frame, choose(candidates, d_tips, ext_row, cfg, scores)[:2],
+                                view.head_p, lateral_axis)
         for hand in hands.values():
             if hand.detected:
                 hand.p_world = frame.to_world(hand.p_camera)

@@ -121,7 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
     models.add_argument("--into", default="",
                         help="with --retrain: write the models to this folder instead of the cache")
     models.add_argument("--only", default="",
-                        help="comma-separated subset of posture,centre,assembly,five-state (default: all)")
+                        help="comma-separated subset of posture,centre,candidates,assembly,five-state "
+                             "(default: all)")
     models.add_argument("--jobs", type=int, default=0,
                         help="processes in parallel (default: one per core)")
     models.set_defaults(func=_models)

@@ -40,7 +40,14 @@ def _perception(args: argparse.Namespace) -> int:
 
         centre = (CentreModel.load(Path(args.centre_model)) if args.centre_model
                   else default_centre_model())
-    per = Perception(posture, centre=centre)
+    ranker = None
+    if not args.no_ranker:
+        from perception.candidate_model import CandidateModel
+        from perception.model_cache import default_candidate_model
+
+        ranker = (CandidateModel.load(Path(args.ranker)) if args.ranker
+                  else default_candidate_model())
+    per = Perception(posture, centre=centre, ranker=ranker)
     gestures = None  # made on the first frame with a world pose (the arm angles need it)
     node = None
     if args.publish:
@@ -265,6 +272,12 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
     p.add_argument("--no-centre-model", action="store_true",
                    help="place each hand's centre by the constant surface offset instead "
                         "(palm 14 mm, fist 0.65 of its radius, behind the surface seen)")
+    p.add_argument("--ranker", default=None,
+                   help="a hand-candidate model that picks the hands among the tracker's "
+                        "candidates (default: the shipped one, learnt on synthetic frames)")
+    p.add_argument("--no-ranker", action="store_true",
+                   help="pick the hands by the tracker's fixed rules instead (ends of the body "
+                        "first, then by size and distance along the body)")
     p.add_argument("--no-gestures", action="store_true",
                    help="skip the dynamic gestures (particle-filter arm angles -> five-state "
                    "classifier -> GestureState; on by default for frames with a world pose)")

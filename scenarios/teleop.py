@@ -82,6 +82,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                  posture=None, five_state=None) -> dict:
     """One lockstep session; writes metrics.json, report.md and PNGs into out_dir."""
     from perception.model_cache import (
+        default_candidate_model,
         default_centre_model,
         default_five_state_model,
         default_posture_model,
@@ -91,12 +92,13 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     posture = posture or default_posture_model()
     five_state = five_state or default_five_state_model()
     centre = default_centre_model()
+    ranker = default_candidate_model()
     camera = Camera.front(cfg.resolution, operator_x=OPERATOR_X)
     noise = TofNoise(sigma_1m=cfg.noise_mm / 1000) if cfg.noise_mm else TofNoise.clean()
     renderer = SceneRenderer(camera, SceneConfig(noise=noise))
     op = default_operator()
     rng = np.random.default_rng(cfg.seed)
-    per = Perception(posture, centre=centre)
+    per = Perception(posture, centre=centre, ranker=ranker)
     gestures = ArmGestures(five_state)
     world = SimWorld()
     node = ControllerNode(ControllerNodeConfig(teleop=_teleop_config(cfg)),
@@ -125,7 +127,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                 continue
             if down:  # perception restarts: a new node, seq from 1 again
                 down = False
-                per = Perception(posture, centre=centre)
+                per = Perception(posture, centre=centre, ranker=ranker)
                 gestures = ArmGestures(five_state)
                 node.deliver(AliveChange(True), t_frame)
             rf = renderer.render(op, m.pose, t_frame, rng)

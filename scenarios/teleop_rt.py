@@ -43,6 +43,7 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
 def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None) -> dict:
     """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits)."""
     from perception.model_cache import (
+        default_candidate_model,
         default_centre_model,
         default_five_state_model,
         default_posture_model,
@@ -54,6 +55,7 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     default_posture_model()  # trained and cached once, before the clock starts
     default_five_state_model()
     default_centre_model()  # the perception process loads it from the cache or the shipped file
+    default_candidate_model()
     model = str(posture_model_path())
     port = free_tcp_port()
     down0, down1 = script.PERCEPTION_DOWN

@@ -1,0 +1,101 @@
+"""The learnt choice among the tracker's hand candidates: against the renderer's true hands
+on operators never seen (beside the fixed rules on the same frames), its compiled trees
+against scikit-learn's own scores, persistence and refusals."""
+
+from __future__ import annotations
+
+import joblib
+import numpy as np
+import pytest
+
+from perception.candidate_model import N_FEATURES, CandidateModel
+from perception.datasets import operator, tracked_crops
+from perception.errors import PerceptionError
+from perception.model_cache import default_candidate_model, train_ranker
+from perception.noise import TofNoise
+from perception.poses import sample_front, torso_distance
+from perception.scene import SceneConfig, SceneRenderer
+from perception.tracker import HandTracker
+
+
+@pytest.fixture(scope="module")
+def rows():
+    out: list = []
+    for mm in (0.005, 0.010):
+        list(tracked_crops(list(range(12)), 6, "224x171", TofNoise(sigma_1m=mm), seed=41,
+                           candidates=out))
+    return out
+
+
+@pytest.fixture(scope="module")
+def model(rows):
+    return train_ranker(rows)
+
+
+def test_the_compiled_trees_score_as_scikit_learn_does(rows, model):
+    X = np.array([x for x, _ in rows[:300]])
+    assert X.shape[1] == N_FEATURES
+    ours = np.array([model.score(x) for x in X])
+    np.testing.assert_allclose(ours, model._classifier.decision_function(X), rtol=1e-9, atol=1e-9)
+
+
+def _found(frames, ranker):
+    """(true hands within 10 cm of a reported one, reported hands 10 cm from both true ones)
+    over the frames, the tracker choosing by `ranker` (None: its rules)."""
+    found = false = 0
+    for rf, op, pose in frames:
+        res = HandTracker(ranker=ranker).update(rf.frame)
+        got = [h.p_world for h in res.hands.values() if h.detected]
+        for side, gt in rf.hands.items():
+            if rf.in_view(side) and torso_distance(op, pose, gt.centre) >= 0.08:
+                found += any(np.linalg.norm(p - gt.centre) < 0.10 for p in got)
+        false += sum(min(np.linalg.norm(p - gt.centre) for gt in rf.hands.values()) > 0.10
+                     for p in got)
+    return found, false
+
+
+def test_on_operators_never_seen_the_ranking_finds_more_hands_than_the_rules():
+    """The shipped ranking (trained on operators 0-47) on random front views of held-out
+    operators at 320x240 with 10 mm noise, where the rules lose most (elbows, thighs'
+    stubs and forearms farther along the body than a hand), the renderer's true hands as
+    the judge: the same tracker, the same frames (372 and 376 found, 46 and 42 false)."""
+    model = default_candidate_model()
+    rng = np.random.default_rng(43)
+    frames = []
+    for i in range(300):
+        op = operator(1000 + i % 30)
+        s = sample_front(rng, "320x240", op)
+        rf = SceneRenderer(s.camera, SceneConfig(noise=TofNoise(sigma_1m=0.010))).render(
+            op, s.pose, rng=rng)
+        frames.append((rf, op, s.pose))
+    found_rules, false_rules = _found(frames, None)
+    found_ranked, false_ranked = _found(frames, model)
+    assert found_ranked >= found_rules + 2, (found_ranked, found_rules)
+    assert false_ranked < false_rules, (false_ranked, false_rules)
+
+
+def test_a_saved_model_scores_the_same_and_others_are_refused(rows, model, tmp_path):
+    path = tmp_path / "ranker.joblib"
+    model.save(path)
+    back = CandidateModel.load(path)
+    x = rows[0][0]
+    assert back.score(x) == model.score(x)
+    with pytest.raises(PerceptionError, match="wants 20 features"):
+        back.score(x[:5])
+    d = joblib.load(path)
+    joblib.dump(d | {"format": 99}, tmp_path / "old.joblib")
+    with pytest.raises(PerceptionError, match="format 99"):
+        CandidateModel.load(tmp_path / "old.joblib")
+    joblib.dump(d | {"kind": "centre"}, tmp_path / "other.joblib")
+    with pytest.raises(PerceptionError, match="not a hand-candidate model"):
+        CandidateModel.load(tmp_path / "other.joblib")
+    with pytest.raises(PerceptionError, match="not trained"):
+        CandidateModel().score(x)
+
+
+def test_training_refuses_rows_of_one_kind_or_the_wrong_width():
+    X = np.zeros((40, N_FEATURES))
+    with pytest.raises(PerceptionError, match="5 of each kind"):
+        CandidateModel().fit(X, np.ones(40, bool))
+    with pytest.raises(PerceptionError, match=r"\(n, 20\)"):
+        CandidateModel().fit(np.zeros((40, 3)), np.arange(40) % 2 == 0)
