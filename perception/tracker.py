@@ -250,8 +250,8 @@ class HandTracker:
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
         self._candidates = (candidates, view.head_p, up, view.top)
-        scores = None
-        if self.ranker is not None and candidates:
+        scores = None  # one candidate: nothing to choose (63 us a candidate saved)
+        if self.ranker is not None and len(candidates) > 1:
             scores = [self.ranker.score(candidate_features(h, view.head_p, up, view.top))
                       for h in candidates]
         hands = self._associate(frame, choose(candidates, d_tips, ext_row, cfg, scores)[:2],
