@@ -17,7 +17,8 @@ head's, pixel count, and `centre_model.geometry`), trained on the candidates of
 synthetic training operators, a candidate within 6 cm of a true hand's centre
 being a hand. On those frames 0.9803 -> 0.9881 of the hands were found and the
 false hands fell 573 -> 541; the hand's shape (the posture features, 242 more
-numbers) added nothing. The trees run in `tree_kernels` (~10 us a candidate).
+numbers) added nothing. The trees run in `tree_kernels` (~30 us a candidate, the
+features ~35 us).
 """
 
 from __future__ import annotations
