@@ -62,10 +62,6 @@ class EvalConfig:
                    test_operators=4, resolutions=("224x171",), noises_mm=(5.0,))
 
 
-def _noise(mm: float) -> TofNoise:
-    return TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
-
-
 def train_models(cfg: EvalConfig, progress=None
                  ) -> tuple[dict[str, PostureClassifier], CentreModel, CandidateModel]:
     """Both posture classifiers, the centre model and the candidate ranking, trained on the
@@ -75,7 +71,7 @@ def train_models(cfg: EvalConfig, progress=None
     ops = list(range(cfg.train_operators))
     for res in cfg.resolutions:
         for mm in cfg.noises_mm:
-            crops += list(tracked_crops(ops, cfg.train_frames_per_operator, res, _noise(mm),
+            crops += list(tracked_crops(ops, cfg.train_frames_per_operator, res, TofNoise.at_mm(mm),
                                         seed=cfg.seed, candidates=candidates))
             if progress:
                 progress(f"training crops {res} {mm:g} mm: {len(crops)}")
@@ -105,7 +101,8 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
     """
     rng = np.random.default_rng(cfg.seed * 7919 + int(noise_mm * 10) + len(resolution))
     ours = Perception(classifiers["ours"], centre=centre_model, ranker=ranker)
-    by_rules = Perception(classifiers["ours"], centre=centre_model) if ranker is not None else None
+    # detection only: the centre places the hands, no posture is needed
+    by_rules = Perception(centre=centre_model) if ranker is not None else None
     found_rules = 0
     visible = found = near_torso = near_torso_found = on_border = on_border_found = 0
     side_ok = side_n = 0
@@ -117,7 +114,7 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         op_i = cfg.test_operator_start + i % cfg.test_operators
         op = operator(op_i)
         s = sample_front(rng, resolution, op)
-        rf = SceneRenderer(s.camera, SceneConfig(noise=_noise(noise_mm))).render(op, s.pose, rng=rng)
+        rf = SceneRenderer(s.camera, SceneConfig(noise=TofNoise.at_mm(noise_mm))).render(op, s.pose, rng=rng)
         ours.reset()  # independent frames: no hands or posture labels carried over
         res = ours.process(rf.frame)
         for k, v in res.stage_ms.items():

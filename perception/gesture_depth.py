@@ -65,7 +65,7 @@ def depth_gesture_sequence(operator: int, n_gestures: int = 4, resolution: str =
         q = np.vstack([q, q_s])
         labels = np.concatenate([labels, np.zeros(len(q_s), int)])
     cam = Camera.front(resolution, operator_x=OPERATOR_X)
-    noise = TofNoise(sigma_1m=noise_mm / 1000) if noise_mm else TofNoise.clean()
+    noise = TofNoise.at_mm(noise_mm)
     ren = SceneRenderer(cam, SceneConfig(noise=noise))
     tracker = HandTracker()
     pf = pf or ArmTrackerConfig(seed=operator)

@@ -110,8 +110,7 @@ def _synthetic_crops(resolutions, operators: int, frames: int, seed: int, desc: 
     crops = []
     runs = [(res, mm) for res in resolutions for mm in (0.0, 5.0, 10.0)]
     for res, mm in tqdm(runs, desc=desc, unit="run", file=sys.stderr):
-        noise = TofNoise.clean() if mm == 0 else TofNoise(sigma_1m=mm / 1000.0)
-        crops += list(tracked_crops(list(range(operators)), frames, res, noise, seed=seed,
+        crops += list(tracked_crops(list(range(operators)), frames, res, TofNoise.at_mm(mm), seed=seed,
                                     candidates=candidates))
     return crops
 

@@ -39,6 +39,13 @@ class TofNoise:
         """No noise at all (ground-truth depth)."""
         return cls(0.0, 0.0, 0.08, 0.0, 0.0)
 
+    @classmethod
+    def at_mm(cls, noise_mm: float) -> TofNoise:
+        """The default noise with `noise_mm` of depth noise at 1 m; 0 mm: `clean()` (no
+        flying pixels or dropouts either), as the evaluations' "0 mm" runs mean it.
+        """
+        return cls(sigma_1m=noise_mm / 1000.0) if noise_mm else cls.clean()
+
 
 def apply_amplitude_noise(amplitude: np.ndarray, clean_depth: np.ndarray, noisy_depth: np.ndarray,
                           noise: TofNoise, rng: np.random.Generator) -> np.ndarray:

@@ -146,7 +146,7 @@ class _Synthetic:
         from perception.scripts import OPERATOR_X, default_operator
 
         self.cam = Camera.front(args.resolution, operator_x=OPERATOR_X)
-        noise = TofNoise(sigma_1m=args.noise_mm / 1000) if args.noise_mm else TofNoise.clean()
+        noise = TofNoise.at_mm(args.noise_mm)
         self.renderer = SceneRenderer(self.cam, SceneConfig(noise=noise))
         self.op = default_operator()
         self.n = args.frames or 300

@@ -94,7 +94,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     centre = default_centre_model()
     ranker = default_candidate_model()
     camera = Camera.front(cfg.resolution, operator_x=OPERATOR_X)
-    noise = TofNoise(sigma_1m=cfg.noise_mm / 1000) if cfg.noise_mm else TofNoise.clean()
+    noise = TofNoise.at_mm(cfg.noise_mm)
     renderer = SceneRenderer(camera, SceneConfig(noise=noise))
     op = default_operator()
     rng = np.random.default_rng(cfg.seed)
