@@ -26,14 +26,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from perception import tree_kernels
 from perception.centre_model import geometry
-from perception.errors import PerceptionError, read_model_file
+from perception.errors import PerceptionError
+from perception.tree_model import FlatTreesFile
 
 if TYPE_CHECKING:
     from perception.tracker import Hand
@@ -61,8 +61,11 @@ def features(hand: Hand, head: np.ndarray, up: np.ndarray, top: float) -> np.nda
 
 
 @dataclass
-class CandidateModel:
+class CandidateModel(FlatTreesFile):
     """Boosted trees scoring how likely a tracker candidate is a hand."""
+
+    KIND: ClassVar[str] = "candidates"
+    NAME: ClassVar[str] = "hand-candidate"
 
     max_iter: int = 200
     learning_rate: float = 0.1
@@ -101,25 +104,7 @@ class CandidateModel:
             raise PerceptionError(f"the candidate model wants {N_FEATURES} features, got {len(x)}")
         return float(tree_kernels.predict(self._flat, x)[0])
 
-    # -- persistence -------------------------------------------------------------------------
-    def save(self, path: Path) -> None:
-        """Write the flattened trees with their metadata."""
-        import joblib
-
-        if self._flat is None:
-            raise PerceptionError("the candidate model is not trained; nothing to save")
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        joblib.dump({"format": MODEL_FORMAT, "kind": "candidates", "meta": self.meta,
-                     "trees": self._flat}, path)
-
     @classmethod
-    def load(cls, path: Path) -> CandidateModel:
-        """Read a model written by `save`; refuses other kinds or formats with a clear error."""
-        d = read_model_file(path, "candidates", "hand-candidate")
-        if d.get("format") != MODEL_FORMAT:
-            raise PerceptionError(f"{path} has candidate-model format {d.get('format')}; this "
-                                  f"build reads {MODEL_FORMAT}")
-        obj = cls(meta=d["meta"])
-        obj._flat = d["trees"]
-        return obj
+    def header(cls) -> dict[str, int]:
+        """The format it writes and reads."""
+        return {"format": MODEL_FORMAT}

@@ -23,14 +23,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from perception import tree_kernels
-from perception.errors import PerceptionError, read_model_file
+from perception.errors import PerceptionError
 from perception.posture import MODEL_FORMAT as POSTURE_FORMAT
+from perception.tree_model import FlatTreesFile
 
 if TYPE_CHECKING:
     from perception.tracker import Hand
@@ -71,8 +71,11 @@ def geometry(hand: Hand, frame: np.ndarray | None = None) -> np.ndarray:
 
 
 @dataclass
-class CentreModel:
+class CentreModel(FlatTreesFile):
     """Offset from a hand's surface centroid to its centre. `fit`, then `place` per hand."""
+
+    KIND: ClassVar[str] = "centre"
+    NAME: ClassVar[str] = "centre"
 
     max_iter: int = 150  # per axis; 300 at 0.05 gave the same errors (held-out, 5123 hands)
     learning_rate: float = 0.1
@@ -132,26 +135,7 @@ class CentreModel:
         d, f = self.offset(x, hand)
         hand.p_camera = hand.p_surface + f.T @ d
 
-    # -- persistence -------------------------------------------------------------------------
-    def save(self, path: Path) -> None:
-        """Write the flattened trees with their metadata."""
-        import joblib
-
-        if self._flat is None:
-            raise PerceptionError("the centre model is not trained; nothing to save")
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        joblib.dump({"format": MODEL_FORMAT, "kind": "centre", "posture_format": POSTURE_FORMAT,
-                     "meta": self.meta, "trees": self._flat}, path)
-
     @classmethod
-    def load(cls, path: Path) -> CentreModel:
-        """Read a model written by `save`; refuses other kinds or formats with a clear error."""
-        d = read_model_file(path, "centre")
-        if d.get("format") != MODEL_FORMAT or d.get("posture_format") != POSTURE_FORMAT:
-            raise PerceptionError(f"{path} has centre format {d.get('format')} on posture features "
-                                  f"{d.get('posture_format')}; this build reads {MODEL_FORMAT} on "
-                                  f"{POSTURE_FORMAT}")
-        obj = cls(meta=d["meta"])
-        obj._flat = d["trees"]
-        return obj
+    def header(cls) -> dict[str, int]:
+        """Its format, and that of the posture features it was trained on."""
+        return {"format": MODEL_FORMAT, "posture_format": POSTURE_FORMAT}
