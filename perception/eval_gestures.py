@@ -3,7 +3,9 @@ across persons.
 
 Five-state (`five_state`): through depth. Operators are rendered in front of
 the ToF camera, tracked, and their arm angles estimated by the particle
-filter; 16 train the MLP, 8 the RBF network, 8 others test. Rates per class
+filter; 32 train the MLP, 16 the RBF network, 32 others test. `ours`
+(`five_state.OURS`: a 30-frame window, 8 frames of look-ahead, speed-warped
+copies, 5 MLPs) learns from all 48 training operators. Rates per class
 in the layout of the seed's Table II: tp = the class's frames labelled as it
 (recall), fp = other frames labelled as it (over all other frames), fn = 1 -
 tp; with and without the RBF feedback, raw and debounced (majority of 5 in 7;
@@ -22,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.five_state import ClassLabelFilter, FiveStateClassifier, FiveStateConfig, lagged
+from perception.five_state import OURS, ClassLabelFilter, FiveStateClassifier, FiveStateConfig, lagged
 from perception.gesture_motion import STATES, operator_sequences
 from perception.segment_classifier import cross_person
 
@@ -94,7 +96,7 @@ def five_state_depth(quick: bool = False) -> dict:
     """
     from perception.gesture_depth import angle_errors_deg, depth_gesture_set, filled
 
-    n_a, n_b, n_t = (4, 2, 2) if quick else (16, 8, 8)
+    n_a, n_b, n_t = (4, 2, 2) if quick else (32, 16, 32)
     ops = list(range(n_a + n_b)) + list(range(500, 500 + n_t))
     seqs = depth_gesture_set(ops, n_gestures=3 if quick else 6)
     train_a = [(filled(s.q_pf), s.labels) for s in seqs[:n_a]]
@@ -123,6 +125,17 @@ def five_state_depth(quick: bool = False) -> dict:
             res["with_rbf_look_ahead_boundary_tolerance"] = {
                 str(t): tolerant_rates([lagged(lab, LOOK_AHEAD) for _, lab in test], p, t)
                 for t in (1, 2)}
+    # ours: every training operator, a longer window, more look-ahead, an ensemble
+    clf = FiveStateClassifier(OURS).fit(train_a + train_b)
+    p = _online(clf, test)
+    y_ours = [lagged(lab, OURS.lag) for _, lab in test]
+    res["ours"] = _rates(np.concatenate(y_ours), p)
+    res["ours_boundary_tolerance"] = {str(t): tolerant_rates(y_ours, p, t) for t in (1, 2)}
+    res["ours_config"] = {"look_ahead_frames": OURS.lag, "history_frames": OURS.history,
+                          "step": OURS.step, "hidden": list(OURS.hidden), "ensemble": OURS.ensemble,
+                          "speeds": list(OURS.speeds), "feedback": OURS.feedback,
+                          "training_operators": n_a + n_b}
+    res["ours_ms_per_frame"] = _update_ms(clf, test[0][0])
     res["late_oracle_tp"] = late_oracle_tp(test)
     pf_ms = np.concatenate([s.pf_ms for s in test_s])
     res["arm_angles_deg"] = {"particle_filter": angle_errors_deg(test_s, "q_pf"),
@@ -158,6 +171,17 @@ def turning_arm_angles(operators: list[int], turn_deg: float = 40.0) -> dict:
                                 "p95": round(float(np.percentile(err, 95)), 1)}}
 
 
+def _update_ms(clf: FiveStateClassifier, angles: np.ndarray, n: int = 600) -> dict:
+    """p50 / p99 of one online `update` [ms] over the first `n` frames of a sequence."""
+    t = []
+    clf.reset()
+    for a in angles[:n]:
+        t0 = time.perf_counter()
+        clf.update(a)
+        t.append((time.perf_counter() - t0) * 1e3)
+    return {"p50": round(float(np.median(t)), 4), "p99": round(float(np.percentile(t, 99)), 4)}
+
+
 def five_state(quick: bool = False) -> dict:
     """The five-state classifier with and without RBF feedback on held-out operators."""
     n_a, n_b, n_t = (6, 4, 4) if quick else (20, 10, 20)
@@ -182,13 +206,7 @@ def five_state(quick: bool = False) -> dict:
             lab = filt(clf.update(a)[0])
             pf.append(STATES.index(lab) if lab is not None else -1)
     res["with_rbf_debounced"] = _rates(y, np.array(pf))
-    t = []
-    clf.reset()
-    for a in test[0][0][:600]:
-        t0 = time.perf_counter()
-        clf.update(a)
-        t.append((time.perf_counter() - t0) * 1e3)
-    res["ms_per_frame"] = {"p50": round(float(np.median(t)), 4), "p99": round(float(np.percentile(t, 99)), 4)}
+    res["ms_per_frame"] = _update_ms(clf, test[0][0])
     res["operators"] = {"mlp": n_a, "rbf": n_b, "test": n_t}
     return res
 
@@ -244,11 +262,12 @@ def evaluate(data_root: Path, quick: bool = False) -> dict:
 
     asm_depth = assembly_depth(quick)
     keys = ("with_rbf", "without_rbf", "with_rbf_debounced", "without_rbf_debounced",
-            "with_rbf_look_ahead", "without_rbf_look_ahead")
+            "with_rbf_look_ahead", "without_rbf_look_ahead", "ours")
     return {"five_state": {k: fd[k] for k in keys},
             "five_state_depth": fd,
             "five_state_skeleton": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
-            "ms_per_frame": fs["ms_per_frame"], "five_state_operators": fd["operators"],
+            "ms_per_frame": fs["ms_per_frame"], "ms_per_frame_ours": fd["ours_ms_per_frame"],
+            "five_state_operators": fd["operators"],
             "five_state_skeleton_operators": fs["operators"],
             "real": {k: (v["accuracy"] if isinstance(v, dict) else v) for k, v in r.items()},
             "real_detail": r,
@@ -262,22 +281,32 @@ def markdown(res: dict) -> str:
     lines = [f"five-state classifier, {fd['level']}, operators held out:", "",
              "| state | TP with RBF | FP with RBF | TP without | FP without | TP without, debounced | "
              f"FP without, debounced | TP / FP {fd['look_ahead_frames']} frames late, RBF | "
+             f"TP / FP ours ({fd['ours_config']['look_ahead_frames']} frames late) | "
              "TP skeleton level (RBF) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     fs, sk = res["five_state"], res["five_state_skeleton"]
     for s in STATES:
         a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["without_rbf_debounced"][s]
-        d = fs["with_rbf_look_ahead"][s]
+        d, o = fs["with_rbf_look_ahead"][s], fs["ours"][s]
         lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
-                     f"| {d['tp']} / {d['fp']} | {sk['with_rbf'][s]['tp']} |")
-    tol, tol_la = fd["with_rbf_boundary_tolerance"], fd["with_rbf_look_ahead_boundary_tolerance"]
+                     f"| {d['tp']} / {d['fp']} | {o['tp']} / {o['fp']} | {sk['with_rbf'][s]['tp']} |")
+    oc = fd["ours_config"]
+    lines += ["", f"ours: {oc['history_frames']}-frame window read every {oc['step']}nd frame, "
+              f"{oc['look_ahead_frames']} frames of look-ahead, {oc['ensemble']} MLPs "
+              f"{'x'.join(map(str, oc['hidden']))} averaged, no feedback, also trained at "
+              f"{', '.join(map(str, oc['speeds']))} times the speed, "
+              f"{oc['training_operators']} training operators; "
+              f"{res['ms_per_frame_ours']['p50']} ms per frame (p50)"]
+    tols = (fd["with_rbf_boundary_tolerance"], fd["with_rbf_look_ahead_boundary_tolerance"],
+            fd["ours_boundary_tolerance"])
     la = fd["look_ahead_frames"]
-    lines += ["", "with RBF, a frame within 1 or 2 frames of a true change right when its label is "
+    lines += ["", "a frame within 1 or 2 frames of a true change right when its label is "
               "one the truth holds that near (boundary tolerance), TP / FP", "",
-              "| state | online, 1 frame | online, 2 frames | "
-              f"{la} frames late, 1 frame | {la} frames late, 2 frames |",
-              "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {s} | " + " | ".join(f"{t[k][s]['tp']} / {t[k][s]['fp']}" for t in (tol, tol_la)
+              "| state | RBF online, 1 frame | RBF online, 2 frames | "
+              f"RBF {la} frames late, 1 frame | RBF {la} frames late, 2 frames | ours, 1 frame | "
+              "ours, 2 frames |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {s} | " + " | ".join(f"{t[k][s]['tp']} / {t[k][s]['fp']}" for t in tols
                                       for k in ("1", "2")) + " |" for s in STATES]
     late = fd["late_oracle_tp"]
     lines += ["", "ceiling: TP of the true states reported late (a causal classifier's latency)", "",

@@ -17,6 +17,14 @@ same MLP on the 40 numbers only.
 state of the frame `lag` frames back, so the 10-frame window holds `lag` frames
 after it; the start and the end of a move are seen, at the cost of `lag` / 30 s.
 
+`OURS`, our variant through depth: no feedback, a 30-frame history read every
+second frame (15 poses, 60 inputs), 8 frames of look-ahead (267 ms), the
+training sequences also played at 0.7-1.4 times their speed, and the averaged
+posteriors of 5 MLPs trained from different seeds. A min-jerk phase begins and
+ends at rest, so its first and last frames look like the state beside it; the
+longer window sees the whole speed profile of a move and the look-ahead its
+start (`gesturearm eval gestures`).
+
 Online: `update(angles) -> (state, scores)`, one arm, one frame at a time;
 the forward passes run in numpy (~20 us) instead of sklearn's predict_proba
 (~150 us per call). `ClassLabelFilter` is the optional debouncing post-filter
@@ -50,14 +58,33 @@ def lagged(labels: np.ndarray, lag: int) -> np.ndarray:
     return np.r_[np.full(min(lag, len(labels)), labels[0]), labels[:-lag]][:len(labels)]
 
 
-def windows(angles: np.ndarray) -> np.ndarray:
-    """(n, 40): for each frame the last HISTORY frames of angles (the first repeated)."""
+def windows(angles: np.ndarray, history: int = HISTORY, step: int = 1) -> np.ndarray:
+    """(n, 4 * ceil(history / step)): for each frame the last `history` frames of angles
+    (the first repeated), every `step`-th one ending with the newest: 40 numbers for the
+    seed's 10 frames.
+    """
     n = len(angles)
-    pad = np.vstack([np.repeat(angles[:1], HISTORY - 1, 0), angles])
-    idx = np.arange(n)[:, None] + np.arange(HISTORY)[None, :]
-    w = pad[idx]  # (n, HISTORY, 4)
+    pad = np.vstack([np.repeat(angles[:1], history - 1, 0), angles])
+    idx = np.arange(n)[:, None] + _taps(history, step)[None, :]
+    w = pad[idx]  # (n, taps, 4)
     # the newest pose and the motion over the window (relative to the newest pose)
     return np.concatenate([w[:, -1, :], (w[:, :-1, :] - w[:, -1:, :]).reshape(n, -1)], axis=1)
+
+
+def time_warped(angles: np.ndarray, labels: np.ndarray, factor: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The sequence played `factor` times as fast (angles interpolated linearly, each new
+    frame labelled as the nearest old one): an operator quicker or slower than those seen.
+    """
+    n = len(angles)
+    t = np.minimum(np.arange(int(round((n - 1) / factor)) + 1) * factor, n - 1)
+    q = np.stack([np.interp(t, np.arange(n), angles[:, k]) for k in range(angles.shape[1])], 1)
+    return q, np.asarray(labels)[np.round(t).astype(int)]
+
+
+def _taps(history: int, step: int) -> np.ndarray:
+    """The frames of a `history`-frame window that are read: every `step`-th, the newest last."""
+    return np.arange((history - 1) % step, history, step)
 
 
 class _Rbf:
@@ -90,8 +117,18 @@ class _Rbf:
         return full
 
 
-def _forward(mlp: MLPClassifier, x: np.ndarray) -> np.ndarray:
-    """Numpy forward pass of a fitted ReLU MLP with softmax output."""
+class _Ensemble:
+    """MLPs trained from different seeds on the same data; their posteriors are averaged."""
+
+    def __init__(self, mlps: list[MLPClassifier]):
+        self.mlps = mlps
+        self.classes_ = mlps[0].classes_
+
+
+def _forward(mlp: MLPClassifier | _Ensemble, x: np.ndarray) -> np.ndarray:
+    """Numpy forward pass of a fitted ReLU MLP with softmax output (or an ensemble's mean)."""
+    if isinstance(mlp, _Ensemble):
+        return sum(_forward(m, x) for m in mlp.mlps) / len(mlp.mlps)
     h = x
     for W, b in zip(mlp.coefs_[:-1], mlp.intercepts_[:-1]):
         h = np.maximum(h @ W + b, 0)
@@ -109,7 +146,16 @@ class FiveStateConfig:
     feedback: bool = True
     feedback_folds: int = 4  # cross-fitting of the final MLP's training feedback
     lag: int = 0  # frames of look-ahead: the state said at frame t is frame t - lag's
+    history: int = HISTORY  # frames of angles the MLP sees
+    step: int = 1  # every step-th of them (the newest always)
+    ensemble: int = 1  # MLPs (seeds seed, seed + 1, ...) whose posteriors are averaged
+    speeds: tuple[float, ...] = ()  # the MLP also learns its sequences time-warped by these
+    jobs: int = 1  # processes fitting the ensemble
     seed: int = 0
+
+
+OURS = FiveStateConfig(hidden=(128, 64), feedback=False, lag=8, history=30, step=2, ensemble=5,
+                       speeds=(0.7, 0.85, 1.2, 1.4), jobs=2)
 
 
 class FiveStateClassifier:
@@ -120,9 +166,21 @@ class FiveStateClassifier:
         self.reset()
 
     # -- training -----------------------------------------------------------------------------
-    def _mlp(self) -> MLPClassifier:
+    def _mlp(self, offset: int = 0) -> MLPClassifier:
         c = self.config
-        return MLPClassifier(c.hidden, max_iter=400, early_stopping=True, random_state=c.seed)
+        return MLPClassifier(c.hidden, max_iter=400, early_stopping=True, random_state=c.seed + offset)
+
+    def _final(self, X: np.ndarray, y: np.ndarray, first: MLPClassifier | None = None):
+        """The final MLP, or `config.ensemble` of them (`first`, already fitted, is seed 0),
+        fitted on `config.jobs` processes.
+        """
+        from joblib import Parallel, delayed
+
+        todo = [k for k in range(self.config.ensemble) if not (k == 0 and first is not None)]
+        fitted = Parallel(n_jobs=min(self.config.jobs, len(todo)) if todo else 1)(
+            delayed(self._mlp(k).fit)(X, y) for k in todo)
+        mlps = ([first] if first is not None else []) + list(fitted)
+        return mlps[0] if len(mlps) == 1 else _Ensemble(mlps)
 
     def fit(self, seqs_mlp: list[tuple[np.ndarray, np.ndarray]],
             seqs_rbf: list[tuple[np.ndarray, np.ndarray]] | None = None) -> FiveStateClassifier:
@@ -130,15 +188,18 @@ class FiveStateClassifier:
         Labels are each frame's own state; `config.lag` shifts them here.
         """
         lag = self.config.lag
+        # each sequence's warped copies beside it (the feedback's folds keep them together)
+        seqs_mlp = [s for q, lab in seqs_mlp
+                    for s in [(q, lab)] + [time_warped(q, lab, f) for f in self.config.speeds]]
         seqs_mlp = [(q, lagged(lab, lag)) for q, lab in seqs_mlp]
-        Xs = [windows(q) for q, _ in seqs_mlp]
+        Xs = [self._windows(q) for q, _ in seqs_mlp]
         ya = np.concatenate([lab for _, lab in seqs_mlp])
         self.scaler = StandardScaler().fit(np.vstack(Xs))
         Xs = [self.scaler.transform(x) for x in Xs]
         mlp0 = self._mlp().fit(np.vstack(Xs), ya)
         self.mlp0 = mlp0
         if not self.config.feedback:
-            self.mlp = mlp0
+            self.mlp = self._final(np.vstack(Xs), ya, mlp0)
             self.rbf = None
             return self
         if not seqs_rbf:
@@ -146,7 +207,7 @@ class FiveStateClassifier:
         # RBF: MLP0 posterior at t -> state at t+1, on the disjoint subset
         P, Y = [], []
         for q, lab in seqs_rbf:
-            p = self._proba(mlp0, self.scaler.transform(windows(q)))
+            p = self._proba(mlp0, self.scaler.transform(self._windows(q)))
             P.append(p[:-1])
             Y.append(lagged(lab, lag)[1:])
         self.rbf = _Rbf(self.config.rbf_centres, self.config.seed).fit(np.vstack(P), np.concatenate(Y))
@@ -156,8 +217,11 @@ class FiveStateClassifier:
         for x, p0 in zip(Xs, self._held_out_posteriors(Xs, [lab for _, lab in seqs_mlp])):
             fb = self.rbf.predict_proba(np.vstack([p0[:1], p0[:-1]]))[:, 1:]
             X1.append(np.hstack([x, fb]))
-        self.mlp = self._mlp().fit(np.vstack(X1), ya)
+        self.mlp = self._final(np.vstack(X1), ya)
         return self
+
+    def _windows(self, angles: np.ndarray) -> np.ndarray:
+        return windows(angles, self.config.history, self.config.step)
 
     def _held_out_posteriors(self, Xs: list[np.ndarray], ys: list[np.ndarray]) -> list[np.ndarray]:
         """Feedback-free MLP posteriors of each training sequence from an MLP trained on the
@@ -184,9 +248,15 @@ class FiveStateClassifier:
         return full
 
     # -- online ----------------------------------------------------------------------------------
+    def __setstate__(self, state: dict) -> None:
+        """Unpickled (a saved model): with an empty history, as a new one."""
+        self.__dict__.update(state)
+        self.reset()
+
     def reset(self) -> None:
         """Forget the history (a new sequence or a lost arm)."""
-        self._hist: deque[np.ndarray] = deque(maxlen=HISTORY)
+        self._hist: deque[np.ndarray] = deque(maxlen=self.config.history)
+        self._read = _taps(self.config.history, self.config.step)
         self._prev: np.ndarray | None = None
 
     def update(self, angles: np.ndarray) -> tuple[str, dict[str, float]]:
@@ -195,10 +265,10 @@ class FiveStateClassifier:
         """
         a = np.asarray(angles, dtype=float)
         if not self._hist:
-            for _ in range(HISTORY - 1):
+            for _ in range(self.config.history - 1):
                 self._hist.append(a)
         self._hist.append(a)
-        w = np.array(self._hist)
+        w = np.array(self._hist)[self._read]
         x = np.concatenate([w[-1], (w[:-1] - w[-1]).ravel()])[None]
         x = (x - self.scaler.mean_) / self.scaler.scale_
         if self.rbf is not None:

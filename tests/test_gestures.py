@@ -378,3 +378,46 @@ def test_a_boundary_tolerance_forgives_a_shift_within_it_and_only_that():
     far = lab.copy()
     far[2] = 3  # idle labelled hello, 8 frames from the first change
     assert tolerant_rates([lab], far, 2)["idle"]["tp"] == 0.95
+
+
+def test_a_longer_window_reads_every_step_th_frame_ending_with_the_newest():
+    from perception.five_state import windows
+
+    q = np.arange(8, dtype=float)[:, None] * np.array([1.0, 10.0, 100.0, 1000.0])
+    w = windows(q, history=6, step=2)  # frames t-4, t-2, t: the newest, then the others minus it
+    np.testing.assert_array_equal(w[7], np.r_[q[7], q[3] - q[7], q[5] - q[7]])
+    np.testing.assert_array_equal(w[0], np.r_[q[0], np.zeros(8)])  # the first frame repeated
+    assert windows(q).shape == (8, 40)  # the seed's 10 frames x 4 angles
+
+
+def test_an_ensemble_runs_online_as_the_averaged_sklearn_posteriors():
+    """Online, frame by frame, a strided window and an ensemble give the labels of sklearn's
+    averaged predict_proba on the batch windows."""
+    from perception.five_state import windows
+
+    a = [s for o in range(3) for s in operator_sequences(o)]
+    cfg = FiveStateConfig(hidden=(16, 8), feedback=False, lag=2, history=12, step=3, ensemble=3,
+                          jobs=2)
+    clf = FiveStateClassifier(cfg).fit(a)
+    q = operator_sequences(300)[0][0]
+    X = clf.scaler.transform(windows(q, 12, 3))
+    members = clf.mlp.mlps
+    assert [m.random_state for m in members] == [0, 1, 2]
+    mean = sum(m.predict_proba(X) for m in members) / len(members)
+    np.testing.assert_array_equal(clf.predict_sequence(q), members[0].classes_[mean.argmax(1)])
+
+
+def test_a_sequence_time_warped_is_the_same_motion_at_another_speed():
+    """A ramp played twice as fast keeps every second frame; half as fast, the midpoints
+    between frames appear; each new frame takes the label of the nearest old one."""
+    from perception.five_state import time_warped
+
+    q = np.arange(9, dtype=float)[:, None] * np.array([1.0, -2.0, 0.5, 3.0])
+    lab = np.array([0, 0, 1, 1, 1, 2, 2, 2, 0])
+    fast, lf = time_warped(q, lab, 2.0)
+    np.testing.assert_allclose(fast, q[::2])
+    assert list(lf) == list(lab[::2])
+    slow, ls = time_warped(q, lab, 0.5)
+    assert len(slow) == 17
+    np.testing.assert_allclose(slow[1::2], (q[:-1] + q[1:]) / 2)
+    assert list(ls[::2]) == list(lab)
