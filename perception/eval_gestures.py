@@ -291,7 +291,7 @@ def markdown(res: dict) -> str:
         lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
                      f"| {d['tp']} / {d['fp']} | {o['tp']} / {o['fp']} | {sk['with_rbf'][s]['tp']} |")
     oc = fd["ours_config"]
-    lines += ["", f"ours: {oc['history_frames']}-frame window read every {oc['step']}nd frame, "
+    lines += ["", f"ours: {oc['history_frames']}-frame window read every {oc['step']} frames, "
               f"{oc['look_ahead_frames']} frames of look-ahead, {oc['ensemble']} MLPs "
               f"{'x'.join(map(str, oc['hidden']))} averaged, no feedback, also trained at "
               f"{', '.join(map(str, oc['speeds']))} times the speed, "
