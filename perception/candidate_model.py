@@ -72,9 +72,6 @@ class CandidateModel(FlatTreesFile):
     seed: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
 
-    def __post_init__(self):
-        self._flat: dict[str, np.ndarray] | None = None
-
     def fit(self, X: np.ndarray, is_hand: np.ndarray) -> CandidateModel:
         """Train on candidates' `features` rows (n, 20) and whether each is a hand (n,)."""
         from sklearn.ensemble import HistGradientBoostingClassifier

@@ -83,9 +83,6 @@ class CentreModel(FlatTreesFile):
     seed: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
 
-    def __post_init__(self):
-        self._flat: dict[str, np.ndarray] | None = None
-
     def fit(self, shape_features: np.ndarray, hands: list[Hand], centres: np.ndarray,
             ) -> CentreModel:
         """Train on tracked hands (`p_surface` set), their crops' `shape_features` (n, f)

@@ -196,10 +196,11 @@ class FiveStateClassifier:
         ya = np.concatenate([lab for _, lab in seqs_mlp])
         self.scaler = StandardScaler().fit(np.vstack(Xs))
         Xs = [self.scaler.transform(x) for x in Xs]
-        mlp0 = self._mlp().fit(np.vstack(Xs), ya)
+        X = np.vstack(Xs)
+        mlp0 = self._mlp().fit(X, ya)
         self.mlp0 = mlp0
         if not self.config.feedback:
-            self.mlp = self._final(np.vstack(Xs), ya, mlp0)
+            self.mlp = self._final(X, ya, mlp0)
             self.rbf = None
             return self
         if not seqs_rbf:

@@ -18,8 +18,11 @@ class FlatTreesFile:
 
     KIND: ClassVar[str]
     NAME: ClassVar[str]
-    _flat: dict | None
     meta: dict[str, Any]
+
+    def __post_init__(self):
+        """Untrained: no trees yet (a subclass is a dataclass; `fit` or `load` sets them)."""
+        self._flat: dict | None = None
 
     @classmethod
     def header(cls) -> dict[str, int]:
