@@ -5,7 +5,8 @@ Five-state (`five_state`): through depth. Operators are rendered in front of
 the ToF camera, tracked, and their arm angles estimated by the particle
 filter; 32 train the MLP, 16 the RBF network, 32 others test. `ours`
 (`five_state.OURS`: a 30-frame window, 8 frames of look-ahead, speed-warped
-copies, 5 MLPs) learns from all 48 training operators. Rates per class
+copies, 5 MLPs, the balanced decision rule) learns from all 48 training
+operators; `ours_unbalanced` is the same MLPs deciding by the plain posterior. Rates per class
 in the layout of the seed's Table II: tp = the class's frames labelled as it
 (recall), fp = other frames labelled as it (over all other frames), fn = 1 -
 tp; with and without the RBF feedback, raw and debounced (majority of 5 in 7;
@@ -19,7 +20,9 @@ the arm-only ones: waveHands, push, pull, clapHands, throw).
 
 from __future__ import annotations
 
+import copy
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -131,9 +134,14 @@ def five_state_depth(quick: bool = False) -> dict:
     y_ours = [lagged(lab, OURS.lag) for _, lab in test]
     res["ours"] = _rates(np.concatenate(y_ours), p)
     res["ours_boundary_tolerance"] = {str(t): tolerant_rates(y_ours, p, t) for t in (1, 2)}
+    # the same MLPs deciding by the plain posterior (the balanced rule's effect)
+    plain = copy.copy(clf)
+    plain.config = replace(OURS, balanced=False)
+    res["ours_unbalanced"] = _rates(np.concatenate(y_ours), _online(plain, test))
     res["ours_config"] = {"look_ahead_frames": OURS.lag, "history_frames": OURS.history,
                           "step": OURS.step, "hidden": list(OURS.hidden), "ensemble": OURS.ensemble,
                           "speeds": list(OURS.speeds), "feedback": OURS.feedback,
+                          "balanced": OURS.balanced,
                           "training_operators": n_a + n_b}
     res["ours_ms_per_frame"] = _update_ms(clf, test[0][0])
     res["late_oracle_tp"] = late_oracle_tp(test)
@@ -262,7 +270,7 @@ def evaluate(data_root: Path, quick: bool = False) -> dict:
 
     asm_depth = assembly_depth(quick)
     keys = ("with_rbf", "without_rbf", "with_rbf_debounced", "without_rbf_debounced",
-            "with_rbf_look_ahead", "without_rbf_look_ahead", "ours")
+            "with_rbf_look_ahead", "without_rbf_look_ahead", "ours", "ours_unbalanced")
     return {"five_state": {k: fd[k] for k in keys},
             "five_state_depth": fd,
             "five_state_skeleton": {k: fs[k] for k in ("with_rbf", "without_rbf", "with_rbf_debounced")},
@@ -282,18 +290,21 @@ def markdown(res: dict) -> str:
              "| state | TP with RBF | FP with RBF | TP without | FP without | TP without, debounced | "
              f"FP without, debounced | TP / FP {fd['look_ahead_frames']} frames late, RBF | "
              f"TP / FP ours ({fd['ours_config']['look_ahead_frames']} frames late) | "
-             "TP skeleton level (RBF) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "TP / FP ours, plain posterior | TP skeleton level (RBF) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     fs, sk = res["five_state"], res["five_state_skeleton"]
     for s in STATES:
         a, b, c = fs["with_rbf"][s], fs["without_rbf"][s], fs["without_rbf_debounced"][s]
-        d, o = fs["with_rbf_look_ahead"][s], fs["ours"][s]
+        d, o, u = fs["with_rbf_look_ahead"][s], fs["ours"][s], fs["ours_unbalanced"][s]
         lines.append(f"| {s} | {a['tp']} | {a['fp']} | {b['tp']} | {b['fp']} | {c['tp']} | {c['fp']} "
-                     f"| {d['tp']} / {d['fp']} | {o['tp']} / {o['fp']} | {sk['with_rbf'][s]['tp']} |")
+                     f"| {d['tp']} / {d['fp']} | {o['tp']} / {o['fp']} | {u['tp']} / {u['fp']} "
+                     f"| {sk['with_rbf'][s]['tp']} |")
     oc = fd["ours_config"]
     lines += ["", f"ours: {oc['history_frames']}-frame window read every {oc['step']} frames, "
               f"{oc['look_ahead_frames']} frames of look-ahead, {oc['ensemble']} MLPs "
-              f"{'x'.join(map(str, oc['hidden']))} averaged, no feedback, also trained at "
+              f"{'x'.join(map(str, oc['hidden']))} averaged, no feedback, "
+              f"{'posterior / training share (balanced rule)' if oc['balanced'] else 'plain posterior'}, "
+              "also trained at "
               f"{', '.join(map(str, oc['speeds']))} times the speed, "
               f"{oc['training_operators']} training operators; "
               f"{res['ms_per_frame_ours']['p50']} ms per frame (p50)"]

@@ -151,11 +151,14 @@ class FiveStateConfig:
     ensemble: int = 1  # MLPs (seeds seed, seed + 1, ...) whose posteriors are averaged
     speeds: tuple[float, ...] = ()  # the MLP also learns its sequences time-warped by these
     jobs: int = 1  # processes fitting the ensemble
+    # decide by posterior / the class's share of the training frames (the balanced rule:
+    # every class's frames weigh alike, so the short transitions are not outvoted by idle)
+    balanced: bool = False
     seed: int = 0
 
 
 OURS = FiveStateConfig(hidden=(128, 64), feedback=False, lag=8, history=30, step=2, ensemble=5,
-                       speeds=(0.7, 0.85, 1.2, 1.4), jobs=2)
+                       speeds=(0.7, 0.85, 1.2, 1.4), jobs=2, balanced=True)
 
 
 class FiveStateClassifier:
@@ -194,6 +197,9 @@ class FiveStateClassifier:
         seqs_mlp = [(q, lagged(lab, lag)) for q, lab in seqs_mlp]
         Xs = [self._windows(q) for q, _ in seqs_mlp]
         ya = np.concatenate([lab for _, lab in seqs_mlp])
+        # each state's share of the training frames (a state never seen: a share of one
+        # frame, so that the balanced rule stays finite)
+        self.prior = np.maximum(np.bincount(ya, minlength=len(STATES)), 1) / len(ya)
         self.scaler = StandardScaler().fit(np.vstack(Xs))
         Xs = [self.scaler.transform(x) for x in Xs]
         X = np.vstack(Xs)
@@ -262,7 +268,9 @@ class FiveStateClassifier:
 
     def update(self, angles: np.ndarray) -> tuple[str, dict[str, float]]:
         """One frame of one arm's 4 angles [rad] -> (state, score per state): the state of
-        this frame, or with `config.lag` of the frame that many frames back.
+        this frame, or with `config.lag` of the frame that many frames back. The scores are
+        the MLP's posteriors; with `config.balanced`, divided by the training shares and
+        summing to one again.
         """
         a = np.asarray(angles, dtype=float)
         if not self._hist:
@@ -278,6 +286,9 @@ class FiveStateClassifier:
             x = np.hstack([x, fb])
         p = self._proba(self.mlp, x)
         self._prev = p
+        if self.config.balanced:
+            p = p / self.prior
+            p /= p.sum()
         i = int(np.argmax(p[0]))
         return STATES[i], {s: float(v) for s, v in zip(STATES, p[0])}
 

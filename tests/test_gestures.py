@@ -421,3 +421,25 @@ def test_a_sequence_time_warped_is_the_same_motion_at_another_speed():
     assert len(slow) == 17
     np.testing.assert_allclose(slow[1::2], (q[:-1] + q[1:]) / 2)
     assert list(ls[::2]) == list(lab)
+
+
+def test_the_balanced_rule_divides_the_posterior_by_each_state_share_of_training():
+    """With `balanced`, the state said is the argmax of sklearn's posterior divided by each
+    state's share of the training frames, and the scores are that, summing to one."""
+    from perception.five_state import windows
+
+    a = [s for o in range(3) for s in operator_sequences(o)]
+    clf = FiveStateClassifier(FiveStateConfig(hidden=(16, 8), feedback=False, balanced=True)).fit(a)
+    share = np.bincount(np.concatenate([lab for _, lab in a]), minlength=len(STATES))
+    share = share / share.sum()
+    q = operator_sequences(300)[0][0]
+    P = np.zeros((len(q), len(STATES)))
+    P[:, clf.mlp.classes_] = clf.mlp.predict_proba(clf.scaler.transform(windows(q)))
+    want = (P / share).argmax(1)
+    assert np.any(want != P.argmax(1))  # the rule changes some frames' state
+    np.testing.assert_array_equal(clf.predict_sequence(q), want)
+    clf.reset()
+    state, scores = clf.update(q[0])
+    w = P[0] / share
+    assert state == STATES[int(w.argmax())]
+    np.testing.assert_allclose([scores[s] for s in STATES], w / w.sum(), rtol=1e-9)
