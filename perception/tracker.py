@@ -42,7 +42,7 @@ from perception.hand_search import BodyView, branch_hands, choose, near_hands
 
 # bump when the hands the tracker gives change (their pixels, centroids): the default
 # posture, centre and five-state models are trained on them and carry it in their names
-TRACKER_VERSION = 2
+TRACKER_VERSION = 3
 
 
 @dataclass
@@ -57,7 +57,7 @@ class TrackerConfig:
     target_nodes: int = 2500  # the grid stride is the smallest giving at most this many body nodes
     cut_m: float = 0.10  # edges longer than this are cut
     min_branch_m: float = 0.30  # an extremity this close (geodesic) to a source is not a limb
-    max_extremities: int = 7
+    max_extremities: int = 10  # ends of the body looked at, farthest first
     head_band_m: float = 0.15  # the head lies within this lateral distance of the body middle
     column_m: float = 0.07  # half-width of the torso-neck-head column the head's top lies on
     column_min_m: float = 0.30  # the head's part of that column is at least this tall [m]
