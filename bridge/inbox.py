@@ -3,7 +3,15 @@
 An `Inbox` is what a node's subscriber callback feeds: every payload is
 decoded and validated; a bad one is dropped, counted by reason and logged at
 most once per second per reason; a duplicate or older `seq` from the same key
-is dropped as `stale_seq`. The newest valid message is kept per key.
+is dropped as `stale_seq`, unless its stamp is newer than the last accepted
+one's: a restarted publisher counts its seq from 1 again (counted in
+`restarts`). The newest valid message is kept per key.
+
+A subscriber that learns of the restart some other way (liveliness) may call
+`reset_seq`, but that cannot be relied on alone: the lost token is seen when
+Zenoh's lease runs out, seconds after the kill, and the last samples of the old
+publisher may be handled after it, so a reset alone left the new publisher's
+samples all dropped until its seq passed the old one's.
 """
 
 from __future__ import annotations
@@ -28,6 +36,8 @@ class Inbox:
         self.accepted = 0
         self._latest: dict[str, Message] = {}
         self._last_seq: dict[str, int] = {}
+        self._last_stamp: dict[str, int] = {}
+        self.restarts: Counter[str] = Counter()  # per key: seq went back with a newer stamp
         self._last_log: dict[str, float] = {}
         self._lock = threading.Lock()
 
@@ -41,15 +51,20 @@ class Inbox:
         except Exception as exc:  # noqa: BLE001 - a receiver must never die on input
             self._drop("internal_error", f"{key}: {type(exc).__name__}: {exc}")
             return None
+        restarted = False
         with self._lock:
             last = self._last_seq.get(key)
-            if last is not None and msg.seq <= last:
-                stale = True
-            else:
-                stale = False
+            stale = last is not None and msg.seq <= last
+            if stale and msg.seq < last and msg.stamp_ns > self._last_stamp[key]:
+                stale, restarted = False, True
+                self.restarts[key] += 1
+            if not stale:
                 self._last_seq[key] = msg.seq
+                self._last_stamp[key] = msg.stamp_ns
                 self._latest[key] = msg
                 self.accepted += 1
+        if restarted:
+            log.info("publisher restarted on %s: seq %d after %d, newer stamp", key, msg.seq, last)
         if stale:
             self._drop("stale_seq", f"{key}: seq {msg.seq} <= last {last}")
             return None
@@ -64,6 +79,7 @@ class Inbox:
         """Forget the last seq of `key` (a publisher restarted and counts from 0 again)."""
         with self._lock:
             self._last_seq.pop(key, None)
+            self._last_stamp.pop(key, None)
 
     def _drop(self, reason: str, detail: str) -> None:
         with self._lock:

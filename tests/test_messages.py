@@ -192,3 +192,22 @@ def test_robot_state_arm_points_are_checked(points, reason):
     with pytest.raises(InvalidMessage) as err:
         decode(json.dumps(d).encode())
     assert err.value.reason == reason
+
+
+def test_a_restarted_publisher_is_accepted_when_its_stamp_is_newer():
+    """A publisher killed and started again counts its seq from 1: with a newer stamp its
+    samples are taken (and counted as a restart) even though no liveliness reset came;
+    an old sample replayed (lower seq, older stamp) is still stale."""
+    from dataclasses import replace
+
+    inbox = Inbox(HandState)
+    key = "gesturearm/t/perception/hand/right"
+    last = replace(HAND, seq=555, stamp_ns=18_500_000_000)
+    assert inbox.offer(key, encode(last)) == last
+    replayed = replace(HAND, seq=300, stamp_ns=10_000_000_000)
+    assert inbox.offer(key, encode(replayed)) is None
+    fresh = replace(HAND, seq=1, stamp_ns=19_100_000_000)
+    assert inbox.offer(key, encode(fresh)) == fresh
+    assert inbox.offer(key, encode(replace(fresh, seq=2, stamp_ns=19_133_000_000))) is not None
+    assert inbox.offer(key, encode(fresh)) is None  # a duplicate of the new stream
+    assert inbox.restarts[key] == 1 and inbox.dropped["stale_seq"] == 2
