@@ -59,7 +59,8 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     model = str(posture_model_path())
     port = free_tcp_port()
     down0, down1 = script.PERCEPTION_DOWN
-    first = _spawn_perception(port, 0.0, min(duration_s, down0), model)
+    # frames for the whole session: it is killed mid-stream at down0, as a crash would
+    first = _spawn_perception(port, 0.0, duration_s, model)
     world = SimWorld()
     from scenarios.teleop import TeleopRunConfig, _teleop_config
 
