@@ -35,8 +35,7 @@ class Inbox:
         self.dropped: Counter[str] = Counter()
         self.accepted = 0
         self._latest: dict[str, Message] = {}
-        self._last_seq: dict[str, int] = {}
-        self._last_stamp: dict[str, int] = {}
+        self._last: dict[str, tuple[int, int]] = {}  # per key: seq and stamp of the newest
         self.restarts: Counter[str] = Counter()  # per key: seq went back with a newer stamp
         self._last_log: dict[str, float] = {}
         self._lock = threading.Lock()
@@ -53,14 +52,13 @@ class Inbox:
             return None
         restarted = False
         with self._lock:
-            last = self._last_seq.get(key)
+            last, last_stamp = self._last.get(key, (None, None))
             stale = last is not None and msg.seq <= last
-            if stale and msg.seq < last and msg.stamp_ns > self._last_stamp[key]:
+            if stale and msg.seq < last and msg.stamp_ns > last_stamp:
                 stale, restarted = False, True
                 self.restarts[key] += 1
             if not stale:
-                self._last_seq[key] = msg.seq
-                self._last_stamp[key] = msg.stamp_ns
+                self._last[key] = (msg.seq, msg.stamp_ns)
                 self._latest[key] = msg
                 self.accepted += 1
         if restarted:
@@ -78,8 +76,7 @@ class Inbox:
     def reset_seq(self, key: str) -> None:
         """Forget the last seq of `key` (a publisher restarted and counts from 0 again)."""
         with self._lock:
-            self._last_seq.pop(key, None)
-            self._last_stamp.pop(key, None)
+            self._last.pop(key, None)
 
     def _drop(self, reason: str, detail: str) -> None:
         with self._lock:
