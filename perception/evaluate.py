@@ -105,7 +105,7 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
     by_rules = Perception(centre=centre_model) if ranker is not None else None
     found_rules = 0
     visible = found = near_torso = near_torso_found = on_border = on_border_found = 0
-    side_ok = side_n = 0
+    side_ok = side_n = false_hands = 0
     centre, centre_15, orient, forearm = [], [], [], []
     rule, rule_15 = [], []  # the constant surface offset's centre (by the reported posture)
     posture_hits = {m: {"palm": [0, 0], "fist": [0, 0]} for m in POSTURE_METHODS}
@@ -121,6 +121,9 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
             stage.setdefault(k, []).append(v)
         dist = float(np.linalg.norm(s.pose.position[:2] - s.camera.T_world_camera[:2, 3]))
         detected = [h for h in res.hands.values() if h.detected]
+        # a hand reported where no true hand is (in view or not): what teleop would follow
+        false_hands += sum(all(np.linalg.norm(h.p_world - gt.centre) >= 0.10
+                               for gt in rf.hands.values()) for h in detected)
         if by_rules is not None:
             by_rules.reset()
             detected_rules = [h for h in by_rules.process(rf.frame).hands.values() if h.detected]
@@ -192,6 +195,7 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
         "hands_on_border": on_border,
         "detection_rate_on_border": round(on_border_found / on_border, 4) if on_border else None,
         "side_correct": round(side_ok / side_n, 4) if side_n else None,
+        "false_hands_per_frame": round(false_hands / cfg.frames_per_run, 4),
         "centre_err_mm": _pct(centre),
         "centre_err_mm_1_3_to_1_7_m": _pct(centre_15),
         "centre_err_mm_constant_offset": _pct(rule),
@@ -255,8 +259,8 @@ def markdown(res: dict) -> str:
     lines = ["| resolution | noise [mm] | detection: ranked / rules | centre p50 / p95 [mm] "
              "| at 1.3-1.7 m: learnt / constant offset, p95 [mm] | orientation p50 [deg] "
              "| palm / fist: SIFT-BoW-SVM | palm / fist: ours | palm / fist: ours, depth only "
-             "| ms p50 / p99 |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| false hands / frame | ms p50 / p99 |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in res["runs"]:
         p = r["posture"]
         c15, r15 = r["centre_err_mm_1_3_to_1_7_m"], r["centre_err_mm_constant_offset_1_3_to_1_7_m"]
@@ -269,5 +273,6 @@ def markdown(res: dict) -> str:
             f"| {p['sift_bow_svm']['palm']} / {p['sift_bow_svm']['fist']} "
             f"| {p['ours']['palm']} / {p['ours']['fist']} "
             f"| {p['ours_depth_only']['palm']} / {p['ours_depth_only']['fist']} "
+            f"| {r['false_hands_per_frame']} "
             f"| {r['ms_per_frame']['p50']} / {r['ms_per_frame']['p99']} |")
     return "\n".join(lines) + "\n"

@@ -113,8 +113,45 @@ def _dot(a, b):
 
 
 @njit(cache=True, nogil=True)
+def _elongated_across_ray(mean, cov):
+    """Whether a branch is elongated seen across the view ray: its covariance with the
+    ray's direction (through the nodes' mean) projected out. Depth noise of tens of mm
+    at 2 m widens a limb in 3-D (and shortens the stretch of it within the geodesic
+    reach, whose paths it makes zigzag); across the ray it does neither.
+    """
+    v = mean / np.sqrt(_dot(mean, mean))
+    P = np.eye(3)
+    for i in range(3):
+        for j in range(3):
+            P[i, j] -= v[i] * v[j]
+    ev, _ = eigh3(P @ cov @ P)
+    return ev[2] >= 1.56 * ev[1]
+
+
+@njit(cache=True, nogil=True)
+def _after_leading_gap(along, area_px, k, lo_a, nb):
+    """The 1-cm bin after the last run of 2 empty bins that starts before a third of the
+    area (0: none), along the axis from `lo_a`.
+    """
+    hist = np.zeros(nb)
+    tot = 0.0
+    for i in range(k):
+        hist[min(max(int((along[i] - lo_a) / 0.01), 0), nb - 1)] += area_px[i]
+        tot += area_px[i]
+    start = 0
+    acc = 0.0
+    for i in range(nb - 1):
+        if acc > tot / 3.0:
+            break
+        if hist[i] == 0.0 and hist[i + 1] == 0.0:
+            start = i + 2
+        acc += hist[i]
+    return start
+
+
+@njit(cache=True, nogil=True)
 def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, smooth, rays, fx, fy,
-                  reach, nb, lo, hi, wrist_default, need_elongated, noise_sigma_1m,
+                  reach, nb, lo, hi, wrist_default, need_elongated, across_ray, noise_sigma_1m,
                   min_area, max_area, border_fraction):
     """The hand grown from node `tip` (see `HandTracker._hand_from_tip`).
 
@@ -169,9 +206,11 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, smooth, 
     for a in range(m):
         for j in range(3):
             pn[a, j] = points[near[a], j]
-    _, cov0 = _moments(pn, np.ones(m), np.ones(m, np.bool_))
+    mean0, cov0 = _moments(pn, np.ones(m), np.ones(m, np.bool_))
     ev0, _ = eigh3(cov0)
-    if need_elongated and ev0[2] < 1.56 * ev0[1]:  # sqrt ratio 1.25; torso corners 1.03-1.3
+    # sqrt ratio 1.25; torso corners 1.03-1.3
+    if need_elongated and ev0[2] < 1.56 * ev0[1] and not (
+            across_ray and _elongated_across_ray(mean0, cov0)):
         return 3, np.sqrt(ev0[2] / max(ev0[1], 1e-12)), z3, no_r, z3, 0.0, empty, empty
     # the full-resolution pixels of these grid cells with a depth near their cell's
     h, w = raw.shape
@@ -234,10 +273,17 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, smooth, 
         lo_a = min(lo_a, along[i])
     # width profile: metric area per cm along the axis, from the most distal point; the
     # wrist is where the sections stay clearly narrower (< 70 %) than the widest before
+    # a speck of flying pixels before the fingers (the graph bridges gaps up to its cut
+    # length) is no part of the hand: the profile starts after the last gap of 2 cm or
+    # more before the first third of the area
+    lo_a += 0.01 * _after_leading_gap(along, area_px, k, lo_a, nb)
     bins = np.empty(k, np.int64)
     hist = np.zeros(nb)
     for i in range(k):
-        b = min(max(int((along[i] - lo_a) / 0.01), 0), nb - 1)
+        if along[i] < lo_a:
+            bins[i] = nb  # before the gap: never selected
+            continue
+        b = min(int((along[i] - lo_a) / 0.01), nb - 1)
         bins[i] = b
         hist[b] += area_px[i]
     prof = np.empty(nb)

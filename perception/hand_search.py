@@ -28,6 +28,9 @@ if TYPE_CHECKING:
 Grow = Callable[..., "tuple[Hand | None, str]"]
 CUT_OFF_MIN_FROM_HEAD_M = 0.30  # parts cut off the body nearer the head are the head's
 STUB_M = 0.10  # a branch end this near a cut-off arm is the stub it was cut from
+# ends below half the height and this near the middle (fraction of the height) are legs:
+# the thighs reach 0.094; 0.11 also took hands hanging beside them
+LEG_HALF_WIDTH = 0.10
 
 
 @dataclass
@@ -172,7 +175,7 @@ def _on_legs(view: BodyView, node: int) -> bool:
     if view.cut_h is None:
         return False
     return bool((view.h_nodes[node] < 0.5 * view.top
-                 and abs(view.lat[node] - view.lat_mid) < 0.11 * view.top)
+                 and abs(view.lat[node] - view.lat_mid) < LEG_HALF_WIDTH * view.top)
                 or view.h_nodes[node] < view.cut_h + 0.06)
 
 
