@@ -55,7 +55,8 @@ class TrackerConfig:
     floor_margin_m: float = 0.04  # ignore points this close to the floor
     bg_margin_m: float = 0.06  # foreground = nearer than the background by this much
     target_nodes: int = 2500  # the grid stride is the smallest giving at most this many body nodes
-    cut_m: float = 0.10  # edges longer than this are cut
+    cut_m: float = 0.07  # edges longer than this are cut [m] (0.10 joined an arm hanging
+    # 5-10 cm behind or before the body's side to it)
     min_branch_m: float = 0.30  # an extremity this close (geodesic) to a source is not a limb
     max_extremities: int = 10  # ends of the body looked at, farthest first
     head_band_m: float = 0.15  # the head lies within this lateral distance of the body middle
