@@ -28,9 +28,11 @@ if TYPE_CHECKING:
 Grow = Callable[..., "tuple[Hand | None, str]"]
 CUT_OFF_MIN_FROM_HEAD_M = 0.30  # parts cut off the body nearer the head are the head's
 STUB_M = 0.10  # a branch end this near a cut-off arm is the stub it was cut from
-# ends below half the height and this near the middle (fraction of the height) are legs:
-# the thighs reach 0.094; 0.11 also took hands hanging beside them
-LEG_HALF_WIDTH = 0.10
+# ends below half the height and this near the middle (fraction of the height) are legs
+# (the thighs reach 0.094). 0.10 found 2-4 more hanging hands in 1900 but let thigh
+# ends through the fixed rules: the arm-gesture pipeline's right hand went wrong in
+# 35 of 1472 frames (7 at 0.11) and the particle filter's q2 p95 from 7.8 to 36.8 deg
+LEG_HALF_WIDTH = 0.11
 
 
 @dataclass
