@@ -129,18 +129,16 @@ def _elongated_across_ray(mean, cov):
 
 
 @njit(cache=True, nogil=True)
-def _after_leading_gap(along, area_px, k, lo_a, nb):
-    """The 1-cm bin after the last run of 2 empty bins that starts before a third of the
-    area (0: none), along the axis from `lo_a`.
+def _after_leading_gap(hist):
+    """The bin after the last run of 2 empty bins of the width profile `hist` (area per
+    1-cm bin from the tip) that starts before a third of its area (0: none).
     """
-    hist = np.zeros(nb)
     tot = 0.0
-    for i in range(k):
-        hist[min(max(int((along[i] - lo_a) / 0.01), 0), nb - 1)] += area_px[i]
-        tot += area_px[i]
+    for i in range(len(hist)):
+        tot += hist[i]
     start = 0
     acc = 0.0
-    for i in range(nb - 1):
+    for i in range(len(hist) - 1):
         if acc > tot / 3.0:
             break
         if hist[i] == 0.0 and hist[i + 1] == 0.0:
@@ -276,16 +274,23 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, smooth, 
     # a speck of flying pixels before the fingers (the graph bridges gaps up to its cut
     # length) is no part of the hand: the profile starts after the last gap of 2 cm or
     # more before the first third of the area
-    lo_a += 0.01 * _after_leading_gap(along, area_px, k, lo_a, nb)
     bins = np.empty(k, np.int64)
     hist = np.zeros(nb)
     for i in range(k):
-        if along[i] < lo_a:
-            bins[i] = nb  # before the gap: never selected
-            continue
-        b = min(int((along[i] - lo_a) / 0.01), nb - 1)
+        b = min(max(int((along[i] - lo_a) / 0.01), 0), nb - 1)
         bins[i] = b
         hist[b] += area_px[i]
+    start = _after_leading_gap(hist)
+    if start > 0:
+        lo_a += 0.01 * start
+        hist[:] = 0.0
+        for i in range(k):
+            if along[i] < lo_a:
+                bins[i] = nb  # before the gap: never selected
+                continue
+            b = min(int((along[i] - lo_a) / 0.01), nb - 1)
+            bins[i] = b
+            hist[b] += area_px[i]
     prof = np.empty(nb)
     run_max = np.empty(nb)
     best = -np.inf

@@ -13,6 +13,12 @@ from perception.scene import SceneConfig, SceneRenderer
 from perception.tracker import HandTracker
 
 
+def _profile(along, nb=28):
+    """The kernel's width profile of points of equal area: area per 1-cm bin from the tip."""
+    b = np.clip(((along - along.min()) / 0.01).astype(int), 0, nb - 1)
+    return np.bincount(b, minlength=nb).astype(float) * 1e-4
+
+
 def _strip(rng, length, width, centre, depth_sigma, n=300):
     """Points of a flat strip facing the camera (camera frame: z forward), long along
     image y, with Gaussian depth noise."""
@@ -51,8 +57,7 @@ def test_a_speck_before_the_fingers_is_cut_off_the_width_profile(gap_cm, expect)
     speck = np.array([0.001, 0.004])
     body = 0.005 + gap_cm / 100 + rng.uniform(0, 0.22, 400)
     along = np.concatenate([speck, body])
-    area = np.full(len(along), 1e-4)
-    start = hk._after_leading_gap(along, area, len(along), float(along.min()), 28)
+    start = hk._after_leading_gap(_profile(along))
     if expect:  # the profile starts within a centimetre of the hand's front
         assert abs(start * 0.01 - (0.005 + gap_cm / 100)) <= 0.011
     else:
@@ -63,7 +68,7 @@ def test_a_gap_past_the_first_third_of_the_area_is_kept():
     # a gap after most of the hand (between the fist and the forearm, seen edge-on) is the
     # hand's own: the profile keeps its start
     along = np.concatenate([np.linspace(0, 0.10, 300), np.linspace(0.13, 0.25, 100)])
-    start = hk._after_leading_gap(along, np.full(400, 1e-4), 400, 0.0, 28)
+    start = hk._after_leading_gap(_profile(along))
     assert start == 0
 
 
