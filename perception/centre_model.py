@@ -43,16 +43,23 @@ def view_frame(hand: Hand) -> np.ndarray:
     """Rows: the view ray through the surface centroid, the forearm direction made
     perpendicular to it, and ray x forearm (camera frame, unit vectors).
     """
+    # plain floats: numpy's norm and cross on 3-vectors cost ~10-20 us each, and this runs
+    # for every hand and every scored candidate of every frame
     s = hand.p_surface if hand.p_surface is not None else hand.p_camera
-    ray = s / np.linalg.norm(s)
     fa = hand.forearm_axis if hand.forearm_axis is not None else hand.R_camera[:, 0]
-    a = fa - (fa @ ray) * ray
-    n = np.linalg.norm(a)
-    if n < 1e-6:  # the forearm along the ray: any perpendicular
-        a = np.cross(ray, [1.0, 0.0, 0.0])
-        n = np.linalg.norm(a)
-    a = a / n
-    return np.stack([ray, a, np.cross(ray, a)])
+    sx, sy, sz = float(s[0]), float(s[1]), float(s[2])
+    n = math.sqrt(sx * sx + sy * sy + sz * sz)
+    rx, ry, rz = sx / n, sy / n, sz / n
+    fx, fy, fz = float(fa[0]), float(fa[1]), float(fa[2])
+    along = fx * rx + fy * ry + fz * rz
+    ax, ay, az = fx - along * rx, fy - along * ry, fz - along * rz
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    if n < 1e-6:  # the forearm along the ray: any perpendicular (ray x the camera's x)
+        ax, ay, az = 0.0, rz, -ry
+        n = math.sqrt(ay * ay + az * az)
+    ax, ay, az = ax / n, ay / n, az / n
+    return np.array([[rx, ry, rz], [ax, ay, az],
+                     [ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax]])
 
 
 def geometry(hand: Hand, frame: np.ndarray | None = None) -> np.ndarray:
@@ -65,9 +72,15 @@ def geometry(hand: Hand, frame: np.ndarray | None = None) -> np.ndarray:
     s = hand.p_surface if hand.p_surface is not None else hand.p_camera
     fa = hand.forearm_axis if hand.forearm_axis is not None else hand.R_camera[:, 0]
     tip = f @ ((hand.tip if hand.tip is not None else s) - s)
-    return np.array([hand.area_m2, float(np.linalg.norm(s)), float(len(hand.pixels[0])),
-                     abs(hand.R_camera[:, 2] @ f[0]), abs(hand.R_camera[:, 0] @ f[0]),
-                     float(fa @ f[0]), tip[0], tip[1], tip[2], math.sqrt(hand.area_m2 / math.pi)])
+    R, ray = hand.R_camera, f[0]
+    rx, ry, rz = float(ray[0]), float(ray[1]), float(ray[2])
+    sx, sy, sz = float(s[0]), float(s[1]), float(s[2])
+    return np.array([hand.area_m2, math.sqrt(sx * sx + sy * sy + sz * sz),
+                     float(len(hand.pixels[0])),
+                     abs(float(R[0, 2]) * rx + float(R[1, 2]) * ry + float(R[2, 2]) * rz),
+                     abs(float(R[0, 0]) * rx + float(R[1, 0]) * ry + float(R[2, 0]) * rz),
+                     float(fa[0]) * rx + float(fa[1]) * ry + float(fa[2]) * rz,
+                     tip[0], tip[1], tip[2], math.sqrt(hand.area_m2 / math.pi)])
 
 
 @dataclass

@@ -6,6 +6,7 @@ by one pass over the pixels; `HandTracker` documents what they compute.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from numba import njit
 
@@ -106,3 +107,39 @@ def masked_median(values, mask):
             sel[j] = values[i]
             j += 1
     return np.median(sel) if n else np.nan
+
+
+@njit(cache=True, nogil=True)
+def noise_at_1m(raw, median, rows, cols):
+    """1.4826 x the median of |raw - median| / median^2 over the pixels (rows, cols) with a
+    filtered reading (float32 arithmetic, as numpy's on these images; 0 when none has
+    one): `HandTracker._noise_1m` without its gathered copies (~0.15 ms a frame).
+    """
+    sel = np.empty(rows.shape[0], np.float32)
+    n = 0
+    for i in range(rows.shape[0]):
+        z = median[rows[i], cols[i]]
+        if z > 0:
+            sel[n] = abs(raw[rows[i], cols[i]] - z) / (z * z)
+            n += 1
+    return 1.4826 * float(np.median(sel[:n])) if n else 0.0
+
+
+def components(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """8-connected parts of a 2-D mask: (labels, area of each label, label 0 the
+    background). cv2's connectedComponentsWithStats costs ~65 us on an 86x112 grid, its
+    labels alone ~12 us, and the areas are a bincount.
+    """
+    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    return lab, np.bincount(lab.ravel(), minlength=n)
+
+
+def one_cv_thread() -> None:
+    """Make OpenCV run every call on the calling thread (process-wide). On these small
+    images its thread pool costs more than it gives: between two frames its workers fall
+    asleep, and waking them took connectedComponents on an 86x112 grid from 64 us to
+    ~0.9 ms in the tracker (224x171, 5 mm, 150 frames, line by line), and the budget is
+    one core anyway.
+    """
+    if cv2.getNumThreads() != 1:
+        cv2.setNumThreads(1)

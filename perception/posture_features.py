@@ -85,8 +85,14 @@ def pixel_features(image: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.
     """`shape_features` of the crop `hand_crop(image, rows, cols)`, from the hand's own pixels
     (no threshold finds them again).
     """
-    mask = hand_crop_mask(image.shape, rows, cols)
-    crop = hand_crop(image, rows, cols)
+    if len(rows) == 0:
+        mask, crop = np.zeros((1, 1), bool), np.zeros((1, 1), np.float32)
+    else:
+        r0, r1, c0, c1 = _box(image.shape, rows, cols, 2)
+        mask = np.zeros((r1 - r0, c1 - c0), bool)
+        mask[rows - r0, cols - c0] = True
+        crop = np.zeros((r1 - r0, c1 - c0), np.float32)
+        crop[rows - r0, cols - c0] = image[rows, cols]
     return np.concatenate([_silhouette(mask), mask_hog(mask), depth_relief(mask, crop)])
 
 
@@ -167,9 +173,14 @@ def amplitude_features(depth_crop: np.ndarray, amplitude_crop: np.ndarray) -> np
 
 def amplitude_pixel_features(amplitude: np.ndarray, rows: np.ndarray, cols: np.ndarray
                              ) -> np.ndarray:
-    """`amplitude_features` of the hand's box of a whole amplitude image, from its pixels."""
-    return amplitude_relief(hand_crop_mask(amplitude.shape, rows, cols),
-                            _to_float(hand_crop(amplitude, rows, cols)))
+    """`amplitude_features` of the hand's box of a whole amplitude image, from its pixels
+    (read where they are: no crop is cut; no reading counts as 0, as in a crop).
+    """
+    if len(rows) < 6:
+        return np.zeros(N_AMPLITUDE)
+    v = np.asarray(amplitude[rows, cols], dtype=np.float64)
+    v[~np.isfinite(v)] = 0.0
+    return relative_relief(rows, cols, v)
 
 
 def amplitude_relief(mask: np.ndarray, amplitude: np.ndarray) -> np.ndarray:

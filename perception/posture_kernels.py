@@ -49,11 +49,45 @@ def orientation_histograms(img, cell, bins):
 
 
 @njit(cache=True, nogil=True)
+def _cholesky_solve(G, b, k):
+    """Solve G[:k, :k] x = b[:k] for a symmetric positive definite G by its Cholesky
+    factor: (x, ok), ok False when a pivot is not clearly positive (a rank-deficient fit).
+    """
+    L = np.zeros((k, k))
+    x = np.zeros(k)
+    for j in range(k):
+        d = G[j, j]
+        for m in range(j):
+            d -= L[j, m] * L[j, m]
+        if not d > 1e-10 * G[j, j] or G[j, j] <= 0.0:
+            return x, False
+        L[j, j] = math.sqrt(d)
+        for i in range(j + 1, k):
+            v = G[i, j]
+            for m in range(j):
+                v -= L[i, m] * L[j, m]
+            L[i, j] = v / L[j, j]
+    for i in range(k):  # L y = b, then L^T x = y
+        v = b[i]
+        for m in range(i):
+            v -= L[i, m] * x[m]
+        x[i] = v / L[i, i]
+    for i in range(k - 1, -1, -1):
+        v = x[i]
+        for m in range(i + 1, k):
+            v -= L[m, i] * x[m]
+        x[i] = v / L[i, i]
+    return x, True
+
+
+@njit(cache=True, nogil=True)
 def relief(rows, cols, z):
     """`posture_features.depth_relief` of values z at pixels (rows, cols), n >= 6: RMS
     residual of the fitted plane, 10-90 % spread, the quadric's c_xx + c_yy, its slope,
-    the median, the quadric's RMS residual (float64 [6]). In numpy the two least-squares
-    fits and the percentiles took ~0.13 ms a hand.
+    the median, the quadric's RMS residual (float64 [6]). The two least-squares fits
+    solve their normal equations, gathered in one pass (LAPACK's least squares, kept for
+    a rank-deficient set of pixels such as a single row, took ~25 us a hand); in numpy
+    the fits and the percentiles took ~0.13 ms.
     """
     n = len(z)
     unit = math.sqrt(n)
@@ -64,25 +98,48 @@ def relief(rows, cols, z):
         cm += cols[i]
     rm /= n
     cm /= n
-    A = np.empty((n, 6))
+    G = np.zeros((6, 6))
+    b = np.zeros(6)
+    a = np.empty(6)
     for i in range(n):
         x = (cols[i] - cm) / unit
         y = (rows[i] - rm) / unit
-        A[i, 0] = x
-        A[i, 1] = y
-        A[i, 2] = 1.0
-        A[i, 3] = x * x
-        A[i, 4] = y * y
-        A[i, 5] = x * y
-    quad = np.linalg.lstsq(A, z)[0]
-    plane = np.linalg.lstsq(np.ascontiguousarray(A[:, :3]), z)[0]
+        a[0] = x
+        a[1] = y
+        a[2] = 1.0
+        a[3] = x * x
+        a[4] = y * y
+        a[5] = x * y
+        for j in range(6):
+            b[j] += a[j] * z[i]
+            for m in range(j + 1):
+                G[j, m] += a[j] * a[m]
+    for j in range(6):
+        for m in range(j):
+            G[m, j] = G[j, m]
+    quad, ok_q = _cholesky_solve(G, b, 6)
+    plane, ok_p = _cholesky_solve(G, b, 3)
+    if not (ok_q and ok_p):
+        A = np.empty((n, 6))
+        for i in range(n):
+            x = (cols[i] - cm) / unit
+            y = (rows[i] - rm) / unit
+            A[i, 0] = x
+            A[i, 1] = y
+            A[i, 2] = 1.0
+            A[i, 3] = x * x
+            A[i, 4] = y * y
+            A[i, 5] = x * y
+        quad = np.linalg.lstsq(A, z)[0]
+        plane = np.linalg.lstsq(np.ascontiguousarray(A[:, :3]), z)[0]
     rp = 0.0
     rq = 0.0
     for i in range(n):
-        ep = z[i] - (A[i, 0] * plane[0] + A[i, 1] * plane[1] + plane[2])
-        eq = z[i]
-        for j in range(6):
-            eq -= A[i, j] * quad[j]
+        x = (cols[i] - cm) / unit
+        y = (rows[i] - rm) / unit
+        ep = z[i] - (x * plane[0] + y * plane[1] + plane[2])
+        eq = z[i] - (x * quad[0] + y * quad[1] + quad[2] + x * x * quad[3] + y * y * quad[4]
+                     + x * y * quad[5])
         rp += ep * ep
         rq += eq * eq
     q = np.percentile(z, np.array([10.0, 50.0, 90.0]))

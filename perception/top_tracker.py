@@ -110,10 +110,10 @@ class TopViewTracker(HandTracker):
         grid_pts = self._rays[::stride, ::stride] * depth_s[::stride, ::stride, None]
         if self.robot_points is not None:
             grid_fg = grid_fg & ~self._robot_mask(frame, grid_pts)
-        n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
-        if n_lab < 2:
+        lab, areas = ik.components(grid_fg)
+        if len(areas) < 2:
             return empty
-        areas = stats[1:, cv2.CC_STAT_AREA]
+        areas = areas[1:]
         if areas.max() < 30:
             return empty
         # the body, and the parts that depth steps cut off it in the image too (a hand seen

@@ -135,6 +135,7 @@ class HandTracker:
     """Stateful tracker (remembers the previous hands for left/right association)."""
 
     def __init__(self, config: TrackerConfig | None = None, ranker: CandidateModel | None = None):
+        ik.one_cv_thread()  # see there: OpenCV's thread pool is slower on these images
         self.config = config or TrackerConfig()
         self.ranker = ranker  # scores the hand candidates; None: `hand_search.choose`'s rules
         self.background: np.ndarray | None = None
@@ -292,10 +293,10 @@ class HandTracker:
             float(h_off), lateral_axis)
         # the body: the largest 2-D connected part of the foreground; head: its highest
         # point near its lateral middle
-        n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(grid_fg.astype(np.uint8), connectivity=8)
-        if n_lab < 2:
+        lab, areas = ik.components(grid_fg)
+        if len(areas) < 2:
             return None
-        body2d = lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        body2d = lab == 1 + int(np.argmax(areas[1:]))
         if np.count_nonzero(body2d) < 30:
             return None
         rows_b = np.nonzero(body2d.any(axis=1))[0]
@@ -364,13 +365,7 @@ class HandTracker:
         square of the range). It recovers a ToF model's 2, 5 and 10 mm within 0.1-1.2 mm at
         every resolution on 8 synthetic frames each, and gives under 0.3 mm without noise.
         """
-        r, c = graph.rows, graph.cols
-        z = median[r, c]
-        ok = z > 0
-        if not np.any(ok):
-            return 0.0
-        dev = np.abs(raw[r, c][ok] - z[ok]) / (z[ok] * z[ok])
-        return 1.4826 * float(np.median(dev))
+        return ik.noise_at_1m(raw, median, graph.rows, graph.cols)
 
     def _lateral_axis(self, frame: DepthFrame, up: np.ndarray) -> np.ndarray:
         """The operator's right, camera frame (horizontal); kept while pose and facing hold."""

@@ -298,7 +298,7 @@ def add_perception_commands(sub: argparse._SubParsersAction, eval_sub, train_sub
                             "and ours, ms per frame. Writes JSON, a markdown table and a PNG.")
     e.add_argument("--json", required=True, help="output JSON (a .md and a PNG are written beside)")
     e.add_argument("--quick", action="store_true", help="a small smoke run")
-    e.add_argument("--frames", type=int, default=0, help="frames per run (default: 150)")
+    e.add_argument("--frames", type=int, default=0, help="frames per run (default: 400)")
     e.set_defaults(func=_eval_perception)
 
     e = eval_sub.add_parser("gestures", help="five-state classifier, real Kinect data, assembly gestures",

@@ -188,8 +188,10 @@ def test_the_compiled_relief_fits_what_numpys_least_squares_fit():
     from perception.posture_kernels import relief
 
     rng = np.random.default_rng(5)
-    for n in (6, 40, 400):
-        rows = rng.integers(0, 30, n)
+    # the last two are rank-deficient (one image row; two rows: no y^2 apart from y): the
+    # normal equations cannot be solved there, the kernel falls back to least squares
+    for n, n_rows in ((6, 30), (40, 30), (400, 30), (12, 1), (20, 2)):
+        rows = rng.integers(0, n_rows, n)
         cols = rng.integers(0, 25, n)
         z = 1.5 + 0.01 * rows + 0.002 * cols ** 2 + 0.003 * rng.standard_normal(n)
         unit = np.sqrt(n)
