@@ -99,7 +99,7 @@ class CandidateModel(FlatTreesFile):
             raise PerceptionError("the candidate model is not trained; fit or load one")
         if len(x) != N_FEATURES:
             raise PerceptionError(f"the candidate model wants {N_FEATURES} features, got {len(x)}")
-        return float(tree_kernels.predict(self._flat, x)[0])
+        return float(tree_kernels.predict(self._packed, x)[0])
 
     @classmethod
     def header(cls) -> dict[str, int]:

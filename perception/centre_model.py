@@ -136,7 +136,7 @@ class CentreModel(FlatTreesFile):
         if len(row) != self.meta.get("n_features", len(row)):
             raise PerceptionError(f"the centre model wants {self.meta['n_features']} features, "
                                   f"got {len(row)}")
-        return tree_kernels.predict(self._flat, row), f
+        return tree_kernels.predict(self._packed, row), f
 
     def place(self, hand: Hand, x: np.ndarray) -> None:
         """Set `hand.p_camera` to its surface centroid plus the learnt offset."""

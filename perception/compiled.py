@@ -27,7 +27,7 @@ def compile_kernels() -> float:
     from perception.posture_features import shape_features
     from perception.scene import SceneConfig, SceneRenderer
     from perception.tracker import HandTracker
-    from perception.tree_kernels import forest_predict
+    from perception.tree_kernels import NODE, forest_predict
 
     t0 = time.perf_counter()
     rng = np.random.default_rng(0)
@@ -37,6 +37,5 @@ def compile_kernels() -> float:
     HandTracker().update(frame)
     shape_features(np.pad(np.ones((12, 9), np.float32), 2))
     one = np.zeros(1, np.int64)
-    forest_predict(np.zeros(1), np.array([[0.0, 0.0, -1.0, -1.0]]), one, one,
-                   np.zeros(1))  # the centre model's trees
+    forest_predict(np.zeros(1), np.zeros(1, NODE), one, one, np.zeros(1))  # the models' trees
     return time.perf_counter() - t0

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, ClassVar
 
+from perception import tree_kernels
 from perception.errors import PerceptionError, read_model_file
 
 
@@ -22,7 +23,17 @@ class FlatTreesFile:
 
     def __post_init__(self):
         """Untrained: no trees yet (a subclass is a dataclass; `fit` or `load` sets them)."""
-        self._flat: dict | None = None
+        self._flat = None
+
+    @property
+    def _flat(self) -> dict | None:
+        """The trees as `tree_kernels.flatten` gives them (what is saved)."""
+        return self._flat_trees
+
+    @_flat.setter
+    def _flat(self, flat: dict | None) -> None:
+        self._flat_trees = flat
+        self._packed = None if flat is None else tree_kernels.pack(flat)  # what runs
 
     @classmethod
     def header(cls) -> dict[str, int]:
