@@ -299,6 +299,16 @@ def within(points, p, radius, mask):
 
 
 @njit(cache=True, nogil=True)
+def beyond(points, p, radius, mask):
+    """Clear the mask of the rows of points (n, 3) within radius of p (3,) (not farther)."""
+    r2 = radius * radius
+    for i in range(points.shape[0]):
+        if mask[i]:
+            dx, dy, dz = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
+            mask[i] = dx * dx + dy * dy + dz * dz > r2
+
+
+@njit(cache=True, nogil=True)
 def label_extent(labels, n, v):
     """Per label 0..n-1, max - min of `v` over the nodes carrying it (labels < 0 skipped;
     -inf for a label no node carries).
