@@ -38,7 +38,7 @@ from perception.tree_model import FlatTreesFile
 if TYPE_CHECKING:
     from perception.tracker import Hand
 
-MODEL_FORMAT = 1
+MODEL_FORMAT = 2  # 2: the candidates include hands on the legs' band (`Hand.leg_band`)
 N_FEATURES = 20
 HAND_RADIUS_M = 0.06  # a training candidate this close to a true hand's centre is a hand
 

@@ -28,10 +28,12 @@ if TYPE_CHECKING:
 Grow = Callable[..., "tuple[Hand | None, str]"]
 CUT_OFF_MIN_FROM_HEAD_M = 0.30  # parts cut off the body nearer the head are the head's
 STUB_M = 0.10  # a branch end this near a cut-off arm is the stub it was cut from
-# ends below half the height and this near the middle (fraction of the height) are legs
-# (the thighs reach 0.094). 0.10 found 2-4 more hanging hands in 1900 but let thigh
-# ends through the fixed rules: the arm-gesture pipeline's right hand went wrong in
-# 35 of 1472 frames (7 at 0.11) and the particle filter's q2 p95 from 7.8 to 36.8 deg
+# ends below half the height and this near the middle (fraction of the height) lie on
+# the legs' band (the thighs reach 0.094): a leg's stump where the leg cut ends it, or
+# a hand hanging against the thigh. The fixed rules take none of them (`choose`); a
+# ranker weighs them. 0.10 for the rules found 2-4 more hanging hands in 1900 but let
+# thigh ends through: the arm-gesture pipeline's right hand went wrong in 35 of 1472
+# frames (7 at 0.11) and the particle filter's q2 p95 from 7.8 to 36.8 deg
 LEG_HALF_WIDTH = 0.11
 
 
@@ -55,29 +57,38 @@ class BodyView:
 
 def branch_hands(view: BodyView, extremities: list[int], d_tips: np.ndarray,
                  ext_row: dict[int, int], grow: Grow, debug: list
-                 ) -> tuple[list[Hand], np.ndarray]:
+                 ) -> tuple[list[Hand], np.ndarray, list[Hand]]:
     """Hands at the ends of the body's branches, farthest from the head first: not a leg,
     not on the way to a hand already found (an elbow). Also the nodes on routes to arms
-    the image border cuts (their parts are no hands either).
+    the image border cuts (their parts are no hands either), and the hands grown at ends
+    on the legs' band (`LEG_HALF_WIDTH`; `leg_band` set), kept apart: they take no part
+    in the tests of the others.
     """
     g, d_head = view.graph, view.d_head
     candidates: list[Hand] = []
+    on_band: list[Hand] = []
     limb = np.empty((0, 3))  # surface points along accepted hands' routes
     cut_arm = np.zeros(g.n, bool)
     for e in sorted(extremities, key=lambda n: -d_head[n]):
-        if _on_legs(view, e):
+        if _below_leg_cut(view, e):
             debug.append(("leg", e))
-            continue  # a leg, seen down to where the image or the cut ends it, or its stump
+            continue  # a leg, seen down to where the image or the cut ends it
         path = path_to(view.pred, e)
         if len(limb) and (gk.nearest_sq_distance(limb, g.points[e]) < 0.07 ** 2
                           or runs_along(limb, g.points[path], d_head[path], float(d_head[e]))):
             debug.append(("on_limb", e))
             continue  # on the way to a hand already found (an elbow)
+        if _on_leg_band(view, e):
+            hand, why = grow(e, view.allowed, True, True, d_tips[ext_row[e]])
+            debug.append(("leg", e, float(d_head[e]), why))
+            if hand is not None:
+                _end_of_body(hand, view, path, d_tips[ext_row[e]], e)
+                hand.leg_band = True
+                on_band.append(hand)
+            continue
         hand, why = grow(e, view.allowed, True, True, d_tips[ext_row[e]])
         if hand is not None:
-            hand.d_head = float(d_head[e])
-            hand.terminal = terminal(d_tips[ext_row[e]], d_head, float(d_head[e]))
-            hand.tip_node = e
+            _end_of_body(hand, view, path, d_tips[ext_row[e]], e)
         debug.append(("hand" if hand is not None else "not_hand", e, float(d_head[e]), why))
         if hand is None and why == "cut by the image border":
             # an arm leaving the image: its hand is out of view, and the points along
@@ -86,10 +97,20 @@ def branch_hands(view: BodyView, extremities: list[int], d_tips: np.ndarray,
             cut_arm[path] = True
         if hand is not None:
             limb = np.concatenate([limb, g.points[path]])
-            chain = np.vstack([g.points[path], view.head_p])  # tip ... source, head
-            hand.route = sample_route(chain, np.arange(len(chain)), 6)
             candidates.append(hand)
-    return candidates, cut_arm
+    return candidates, cut_arm, on_band
+
+
+def _end_of_body(hand: Hand, view: BodyView, path: np.ndarray, d_tip: np.ndarray, e: int
+                 ) -> None:
+    """Set what a hand grown at branch end `e` carries of the body: its distance from the
+    head, whether it ends the body, its node, and its route from the head (6 points).
+    """
+    hand.d_head = float(view.d_head[e])
+    hand.terminal = terminal(d_tip, view.d_head, hand.d_head)
+    hand.tip_node = e
+    chain = np.vstack([view.graph.points[path], view.head_p])  # tip ... source, head
+    hand.route = sample_route(chain, np.arange(len(chain)), 6)
 
 
 def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow: Grow,
@@ -173,18 +194,27 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
 
 
 def _on_legs(view: BodyView, node: int) -> bool:
-    """The leg tests of `branch_hands` for one node (no floor known: False)."""
-    if view.cut_h is None:
-        return False
-    return bool((view.h_nodes[node] < 0.5 * view.top
-                 and abs(view.lat[node] - view.lat_mid) < LEG_HALF_WIDTH * view.top)
-                or view.h_nodes[node] < view.cut_h + 0.06)
+    """Whether a node is on the legs (no floor known: False): on their band, or below the cut."""
+    return _on_leg_band(view, node) or _below_leg_cut(view, node)
+
+
+def _on_leg_band(view: BodyView, node: int) -> bool:
+    """Below half the height and within `LEG_HALF_WIDTH` of the middle (no floor: False)."""
+    return bool(view.cut_h is not None and view.h_nodes[node] < 0.5 * view.top
+                and abs(view.lat[node] - view.lat_mid) < LEG_HALF_WIDTH * view.top)
+
+
+def _below_leg_cut(view: BodyView, node: int) -> bool:
+    """Within 6 cm above the leg cut or below it (no floor: False)."""
+    return bool(view.cut_h is not None and view.h_nodes[node] < view.cut_h + 0.06)
 
 
 def choose(candidates: list[Hand], d_tips: np.ndarray, ext_row: dict[int, int],
            cfg: TrackerConfig, scores: list[float] | None = None) -> list[Hand]:
     """The candidates in order of how likely each is a hand, one per limb: by `scores`
-    (a `candidate_model.CandidateModel`'s, highest first) when given, else by these rules.
+    (a `candidate_model.CandidateModel`'s log-odds, highest first; none under
+    `cfg.min_hand_log_odds`) when given, else by these rules, which take no candidate on
+    the legs' band (`Hand.leg_band`).
 
     Ends of the body first (`hand_choice.terminal`), then all but the smallest (under
     20 cm^2: a far hand seen edge-on, or a stub), then blobs cut off before the body, then
@@ -195,9 +225,10 @@ def choose(candidates: list[Hand], d_tips: np.ndarray, ext_row: dict[int, int],
     strip of forearm behind it).
     """
     if scores is not None:
-        ranked = [candidates[i] for i in np.argsort(-np.asarray(scores, dtype=float), kind="stable")]
+        ranked = [candidates[i] for i in np.argsort(-np.asarray(scores, dtype=float), kind="stable")
+                  if scores[i] >= cfg.min_hand_log_odds]
     else:
-        ranked = sorted(candidates, key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
+        ranked = sorted((h for h in candidates if not h.leg_band), key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
                                                     -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
                                                     h.tip[2] if h.priority else 0.0))
     chosen: list[Hand] = []

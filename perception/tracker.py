@@ -75,6 +75,9 @@ class TrackerConfig:
     border_max_fraction: float = 0.04  # more of a hand's pixels on the image border: cut
     across_ray_noise_m: float = 0.01  # depth noise at a branch's range above which its shape
     # is also judged across the view ray [m] (the noise is measured on every frame)
+    min_hand_log_odds: float = -6.0  # with a ranker: candidates it scores lower are no hands
+    # (P < 0.25 %). On 4800 probe frames (224x171 and 320x240, 5 and 10 mm, seeds 1-2) it
+    # kept every hand found without it and cut the false hands 980 -> 112
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -111,6 +114,7 @@ class Hand:
     priority: int = 0  # 1: found in front of the torso (preferred over branch ends)
     terminal: bool = True  # False: the body goes on farther from the head (an elbow, a knuckle)
     tip_node: int = -1  # the graph node of `tip`
+    leg_band: bool = False  # grown at a branch end on the legs' band (`hand_search.LEG_HALF_WIDTH`)
 
 
 @dataclass
@@ -249,15 +253,17 @@ class HandTracker:
         d_tips = (graph.distance_rows(extremities, limit=HAND_REACH_M + 0.01) if extremities
                   else np.empty((0, graph.n)))
         ext_row = {e: i for i, e in enumerate(extremities)}
-        candidates, cut_arm = branch_hands(view, extremities, d_tips, ext_row, grow, self.debug)
+        candidates, cut_arm, on_leg_band = branch_hands(view, extremities, d_tips, ext_row,
+                                                        grow, self.debug)
         candidates = near_hands(view, candidates, cut_arm, grow, self.debug, frame.depth.shape,
                                 cfg.near_margin_m, up, lateral_axis,
                                 view.top if with_floor else 1.75)
+        candidates += on_leg_band  # weighed by a ranker; the rules take none of them
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
         self._candidates = (candidates, view.head_p, up, view.top)
-        scores = None  # one candidate: nothing to choose (63 us a candidate saved)
-        if self.ranker is not None and len(candidates) > 1:
+        scores = None
+        if self.ranker is not None and candidates:
             scores = [self.ranker.score(candidate_features(h, view.head_p, up, view.top))
                       for h in candidates]
         hands = self._associate(frame, choose(candidates, d_tips, ext_row, cfg, scores)[:2],

@@ -58,7 +58,8 @@ def test_on_operators_never_seen_the_ranking_finds_more_hands_than_the_rules():
     """The shipped ranking (trained on operators 0-47) on random front views of held-out
     operators at 320x240 with 10 mm noise, where the rules lose most (elbows, thighs'
     stubs and forearms farther along the body than a hand), the renderer's true hands as
-    the judge: the same tracker, the same frames (372 and 376 found, 46 and 42 false)."""
+    the judge: the same tracker, the same frames (374 and 378 found, 53 and 20 false:
+    a candidate the ranking scores under `min_hand_log_odds` is no hand)."""
     model = default_candidate_model()
     rng = np.random.default_rng(43)
     frames = []
@@ -71,7 +72,7 @@ def test_on_operators_never_seen_the_ranking_finds_more_hands_than_the_rules():
     found_rules, false_rules = _found(frames, None)
     found_ranked, false_ranked = _found(frames, model)
     assert found_ranked >= found_rules + 2, (found_ranked, found_rules)
-    assert false_ranked < false_rules, (false_ranked, false_rules)
+    assert false_ranked < 0.5 * false_rules, (false_ranked, false_rules)
 
 
 def test_a_saved_model_scores_the_same_and_others_are_refused(rows, model, tmp_path):
@@ -99,3 +100,29 @@ def test_training_refuses_rows_of_one_kind_or_the_wrong_width():
         CandidateModel().fit(X, np.ones(40, bool))
     with pytest.raises(PerceptionError, match=r"\(n, 20\)"):
         CandidateModel().fit(np.zeros((40, 3)), np.arange(40) % 2 == 0)
+
+
+def _cand(x: float, **kw):
+    from perception.tracker import Hand
+
+    h = Hand("", True, np.array([x, 0.0, 2.0]), np.array([x, 0.0, 2.0]))
+    h.tip = h.p_camera.copy()
+    for k, v in kw.items():
+        setattr(h, k, v)
+    return h
+
+
+def test_the_choice_drops_what_the_ranker_doubts_and_the_rules_the_legs_band():
+    """`hand_search.choose`: by the ranker's log-odds, highest first, none under the
+    config's floor; by the rules, never a candidate on the legs' band (what they took
+    before those candidates were weighed at all)."""
+    from perception.hand_search import choose
+    from perception.tracker import TrackerConfig
+
+    cfg = TrackerConfig()
+    a, b, c = _cand(0.0), _cand(0.5, leg_band=True), _cand(-0.5)
+    no_tips = np.zeros((0, 0))
+    got = choose([a, b, c], no_tips, {}, cfg, [cfg.min_hand_log_odds - 0.1, 3.0, 1.0])
+    assert got == [b, c]  # a is doubted; the ranker may take a hand on the band
+    assert choose([a, b, c], no_tips, {}, cfg) == [a, c]  # the rules never take b
+    assert choose([b], no_tips, {}, cfg) == []
