@@ -228,9 +228,10 @@ def choose(candidates: list[Hand], d_tips: np.ndarray, ext_row: dict[int, int],
         ranked = [candidates[i] for i in np.argsort(-np.asarray(scores, dtype=float), kind="stable")
                   if scores[i] >= cfg.min_hand_log_odds]
     else:
-        ranked = sorted((h for h in candidates if not h.leg_band), key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
-                                                    -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
-                                                    h.tip[2] if h.priority else 0.0))
+        ranked = sorted((h for h in candidates if not h.leg_band),
+                        key=lambda h: (not h.terminal, h.area_m2 < cfg.likely_hand_min_m2,
+                                       -h.priority, h.area_m2 > cfg.likely_hand_max_m2,
+                                       h.tip[2] if h.priority else 0.0))
     chosen: list[Hand] = []
     for h in ranked:
         if all(np.linalg.norm(h.p_camera - c.p_camera) > 0.10
