@@ -289,23 +289,16 @@ def nearest_sq_distance(points, p):
 
 
 @njit(cache=True, nogil=True)
-def within(points, p, radius, mask):
-    """Clear the mask of the rows of points (n, 3) at radius or farther from p (3,)."""
+def within(points, p, radius, mask, inside=True):
+    """Clear the mask of the rows of points (n, 3) at radius or farther from p (3,);
+    `inside` False: of those nearer than radius instead (keep the ones farther).
+    """
     r2 = radius * radius
     for i in range(points.shape[0]):
         if mask[i]:
             dx, dy, dz = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
-            mask[i] = dx * dx + dy * dy + dz * dz < r2
-
-
-@njit(cache=True, nogil=True)
-def beyond(points, p, radius, mask):
-    """Clear the mask of the rows of points (n, 3) within radius of p (3,) (not farther)."""
-    r2 = radius * radius
-    for i in range(points.shape[0]):
-        if mask[i]:
-            dx, dy, dz = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
-            mask[i] = dx * dx + dy * dy + dz * dz > r2
+            d2 = dx * dx + dy * dy + dz * dz
+            mask[i] = d2 < r2 if inside else d2 > r2
 
 
 @njit(cache=True, nogil=True)

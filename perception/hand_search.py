@@ -131,7 +131,7 @@ def near_hands(view: BodyView, candidates: list[Hand], cut_arm: np.ndarray, grow
     # the other forearm), away from the head: looked at as ends of the body, not as parts
     # held out before it
     behind = ~np.isfinite(d_head) & view.allowed & ~near_nodes
-    gk.beyond(g.points, view.head_p, CUT_OFF_MIN_FROM_HEAD_M, behind)
+    gk.within(g.points, view.head_p, CUT_OFF_MIN_FROM_HEAD_M, behind, False)
     near_nodes |= behind
     gk.within(g.points, view.head_p, 1.1, near_nodes)
     if not np.any(near_nodes):

@@ -190,9 +190,12 @@ def test_point_distance_kernels_agree_with_numpy():
     assert nearest_sq_distance(pts, p) == pytest.approx(d.min() ** 2, rel=1e-12)
     assert nearest_sq_distance(np.empty((0, 3)), p) == np.inf
     mask = rng.random(300) < 0.7
-    expected = mask & (d < 1.1)
+    outside = mask.copy()
+    expected, expected_out = mask & (d < 1.1), mask & (d > 1.1)
     within(pts, p, 1.1, mask)
     np.testing.assert_array_equal(mask, expected)
+    within(pts, p, 1.1, outside, False)  # the other side: those farther than the radius
+    np.testing.assert_array_equal(outside, expected_out)
 
 
 def test_label_extent_is_numpys_range_per_label():
