@@ -136,10 +136,10 @@ def components(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def one_cv_thread() -> None:
     """Make OpenCV run every call on the calling thread (process-wide). On these small
-    images its thread pool costs more than it gives: between two frames its workers fall
-    asleep, and waking them took connectedComponents on an 86x112 grid from 64 us to
-    ~0.9 ms in the tracker (224x171, 5 mm, 150 frames, line by line), and the budget is
-    one core anyway.
+    images its thread pool costs more than it gives: side by side at 224x171 (5 mm, a
+    frame rendered between two, three runs each) 3.45-3.91 ms p50 a frame with it and
+    2.90-3.57 without; at 640x480 no difference (6.5-7.2 and 6.6). The budget is one
+    core anyway.
     """
     if cv2.getNumThreads() != 1:
         cv2.setNumThreads(1)

@@ -76,8 +76,9 @@ class TrackerConfig:
     across_ray_noise_m: float = 0.01  # depth noise at a branch's range above which its shape
     # is also judged across the view ray [m] (the noise is measured on every frame)
     min_hand_log_odds: float = -6.0  # with a ranker: candidates it scores lower are no hands
-    # (P < 0.25 %). On 4800 probe frames (224x171 and 320x240, 5 and 10 mm, seeds 1-2) it
-    # kept every hand found without it and cut the false hands 980 -> 112
+    # (P < 0.25 %). On 4800 probe frames (224x171 and 320x240, 5 and 10 mm, seeds 1-2), with
+    # the legs' band weighed, no hand lost against the tracker before both (4270 of 4304),
+    # false hands 471 -> 118; -5 and -4.5 lose none there either (README, perception)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
