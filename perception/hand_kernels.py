@@ -129,6 +129,23 @@ def _elongated_across_ray(mean, cov):
 
 
 @njit(cache=True, nogil=True)
+def _width_profile(along, area_px, k, lo_a, bins, hist):
+    """Fill `hist` with the area per 1-cm bin along the axis from `lo_a` (the last bin
+    takes the rest) and `bins` with each point's bin; a point before `lo_a` gets bin
+    len(hist), which no wrist selects.
+    """
+    nb = len(hist)
+    hist[:] = 0.0
+    for i in range(k):
+        if along[i] < lo_a:
+            bins[i] = nb
+            continue
+        b = min(int((along[i] - lo_a) / 0.01), nb - 1)
+        bins[i] = b
+        hist[b] += area_px[i]
+
+
+@njit(cache=True, nogil=True)
 def _after_leading_gap(hist):
     """The bin after the last run of 2 empty bins of the width profile `hist` (area per
     1-cm bin from the tip) that starts before a third of its area (0: none).
@@ -276,21 +293,10 @@ def hand_from_tip(points, rows, cols, stride, d_tip, allowed, tip, raw, smooth, 
     # more before the first third of the area
     bins = np.empty(k, np.int64)
     hist = np.zeros(nb)
-    for i in range(k):
-        b = min(max(int((along[i] - lo_a) / 0.01), 0), nb - 1)
-        bins[i] = b
-        hist[b] += area_px[i]
+    _width_profile(along, area_px, k, lo_a, bins, hist)
     start = _after_leading_gap(hist)
     if start > 0:
-        lo_a += 0.01 * start
-        hist[:] = 0.0
-        for i in range(k):
-            if along[i] < lo_a:
-                bins[i] = nb  # before the gap: never selected
-                continue
-            b = min(int((along[i] - lo_a) / 0.01), nb - 1)
-            bins[i] = b
-            hist[b] += area_px[i]
+        _width_profile(along, area_px, k, lo_a + 0.01 * start, bins, hist)
     prof = np.empty(nb)
     run_max = np.empty(nb)
     best = -np.inf
