@@ -85,14 +85,8 @@ def pixel_features(image: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.
     """`shape_features` of the crop `hand_crop(image, rows, cols)`, from the hand's own pixels
     (no threshold finds them again).
     """
-    if len(rows) == 0:
-        mask, crop = np.zeros((1, 1), bool), np.zeros((1, 1), np.float32)
-    else:
-        r0, r1, c0, c1 = _box(image.shape, rows, cols, 2)
-        mask = np.zeros((r1 - r0, c1 - c0), bool)
-        mask[rows - r0, cols - c0] = True
-        crop = np.zeros((r1 - r0, c1 - c0), np.float32)
-        crop[rows - r0, cols - c0] = image[rows, cols]
+    mask = hand_crop_mask(image.shape, rows, cols)
+    crop = hand_crop(image, rows, cols)
     return np.concatenate([_silhouette(mask), mask_hog(mask), depth_relief(mask, crop)])
 
 

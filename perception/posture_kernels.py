@@ -98,48 +98,37 @@ def relief(rows, cols, z):
         cm += cols[i]
     rm /= n
     cm /= n
+    A = np.empty((n, 6))
     G = np.zeros((6, 6))
     b = np.zeros(6)
-    a = np.empty(6)
     for i in range(n):
         x = (cols[i] - cm) / unit
         y = (rows[i] - rm) / unit
-        a[0] = x
-        a[1] = y
-        a[2] = 1.0
-        a[3] = x * x
-        a[4] = y * y
-        a[5] = x * y
+        A[i, 0] = x
+        A[i, 1] = y
+        A[i, 2] = 1.0
+        A[i, 3] = x * x
+        A[i, 4] = y * y
+        A[i, 5] = x * y
         for j in range(6):
-            b[j] += a[j] * z[i]
+            b[j] += A[i, j] * z[i]
             for m in range(j + 1):
-                G[j, m] += a[j] * a[m]
+                G[j, m] += A[i, j] * A[i, m]
     for j in range(6):
         for m in range(j):
             G[m, j] = G[j, m]
     quad, ok_q = _cholesky_solve(G, b, 6)
     plane, ok_p = _cholesky_solve(G, b, 3)
     if not (ok_q and ok_p):
-        A = np.empty((n, 6))
-        for i in range(n):
-            x = (cols[i] - cm) / unit
-            y = (rows[i] - rm) / unit
-            A[i, 0] = x
-            A[i, 1] = y
-            A[i, 2] = 1.0
-            A[i, 3] = x * x
-            A[i, 4] = y * y
-            A[i, 5] = x * y
         quad = np.linalg.lstsq(A, z)[0]
         plane = np.linalg.lstsq(np.ascontiguousarray(A[:, :3]), z)[0]
     rp = 0.0
     rq = 0.0
     for i in range(n):
-        x = (cols[i] - cm) / unit
-        y = (rows[i] - rm) / unit
-        ep = z[i] - (x * plane[0] + y * plane[1] + plane[2])
-        eq = z[i] - (x * quad[0] + y * quad[1] + quad[2] + x * x * quad[3] + y * y * quad[4]
-                     + x * y * quad[5])
+        ep = z[i] - (A[i, 0] * plane[0] + A[i, 1] * plane[1] + plane[2])
+        eq = z[i]
+        for j in range(6):
+            eq -= A[i, j] * quad[j]
         rp += ep * ep
         rq += eq * eq
     q = np.percentile(z, np.array([10.0, 50.0, 90.0]))
