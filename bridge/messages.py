@@ -30,6 +30,7 @@ SIDES = ("left", "right")
 POSTURES = ("palm", "fist", "unknown")
 GESTURE_STATES = ("idle", "preparation", "pointing", "hello", "retraction")
 ASSEMBLY_GESTURES = ("none", "G1", "G2", "G3", "G4", "G5")
+ASSEMBLY_STEPS = ASSEMBLY_GESTURES[1:]  # the five gestures a task is made of ("none" is no step)
 # the recogniser's verdict on a gesture that just ended ("" on every other frame)
 STEP_EVENTS = ("", "step_done", "skipped", "out_of_order", "repeated", "rejected", "uncertain",
                "no_take")

@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from perception.frame import DepthFrame
+from perception.sources.frame import DepthFrame
 
 COLOURS = {"left": (255, 120, 0), "right": (0, 80, 255)}  # BGR
 

@@ -14,15 +14,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bridge.messages import HandState
-from perception.candidate_model import CandidateModel
-from perception.centre_model import CentreModel
-from perception.frame import DepthFrame
-from perception.posture import PostureClassifier
-from perception.posture_features import amplitude_pixel_features, hand_crop, pixel_features
-from perception.tracker import Hand, HandTracker, TrackerConfig, apply_surface_bias
-
-SIDES = ("left", "right")
+from bridge.messages import SIDES, HandState
+from perception.hands import Hand, HandTracker, TrackerConfig, apply_surface_bias
+from perception.hands.candidates import CandidateModel
+from perception.hands.centre import CentreModel
+from perception.posture.classifier import PostureClassifier
+from perception.posture.features import amplitude_pixel_features, hand_crop, pixel_features
+from perception.sources.frame import DepthFrame
 
 
 @dataclass

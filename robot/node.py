@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from bridge.geometry import quat_xyzw_from_matrix
 from bridge.inbox import Inbox
 from bridge.keys import Keys
 from bridge.messages import GestureState, HandState, RobotCommand, RobotState
@@ -170,7 +171,7 @@ class ControllerNode:
     def _apply(self, d: Decision, stamp_ns: int) -> None:
         if d.action == "target":
             q = d.target
-            quat = _quat_xyzw(q.rotation)
+            quat = quat_xyzw_from_matrix(q.rotation)
             try:
                 # the controller judges staleness by this stamp: use the node clock at receipt
                 self.controller.set_target(q.translation, quat, max(self._now_ns, 0))
@@ -242,7 +243,7 @@ class ControllerNode:
             stamp_ns=max(now_ns, 0), seq=self.seq, q=tuple(tick.q.tolist()),
             dq=tuple(np.clip(tick.dq, -19.9, 19.9).tolist()),
             tcp_position=tuple(tcp.translation.tolist()),
-            tcp_orientation=_quat_xyzw(tcp.rotation), gripper=float(np.clip(tick.finger, 0, 0.2)),
+            tcp_orientation=quat_xyzw_from_matrix(tcp.rotation), gripper=float(np.clip(tick.finger, 0, 0.2)),
             mode=tick.mode.value, status=status, perception_stamp_ns=self._perception_stamp,
         )
         try:
@@ -322,6 +323,3 @@ class ControllerNode:
         self.close()
 
 
-def _quat_xyzw(rot: np.ndarray) -> tuple[float, float, float, float]:
-    q = pin.Quaternion(rot).normalized()
-    return (float(q.x), float(q.y), float(q.z), float(q.w))

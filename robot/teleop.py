@@ -42,7 +42,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from bridge.geometry import ray_plane
+from bridge.geometry import matrix_from_quat_xyzw, ray_plane
 from bridge.messages import GestureState, HandState
 from robot.filters import OneEuro
 
@@ -165,7 +165,7 @@ class TeleopPolicy:
                 self.engaged, self.reason = True, "engaged"
                 self.engage_count += 1
                 self._hand0, self._tcp0, self._last_centre = centre, tcp_now, centre
-                self._rot_hand0 = _rot(msg.orientation)
+                self._rot_hand0 = matrix_from_quat_xyzw(msg.orientation)
                 if self._filter:
                     self._filter.reset()
                     self._filter(centre, msg.stamp_ns)
@@ -221,7 +221,7 @@ class TeleopPolicy:
         p = self._tcp0.translation + cfg.scale * (centre - self._hand0)
         rot = self._tcp0.rotation
         if cfg.follow_orientation:
-            rot = _rot(quat_xyzw) @ self._rot_hand0.T @ rot  # the hand's rotation since engage
+            rot = matrix_from_quat_xyzw(quat_xyzw) @ self._rot_hand0.T @ rot  # the hand's rotation since engage
         return pin.SE3(rot, p)
 
     def check(self, now_ns: int) -> Decision:
@@ -247,6 +247,3 @@ class TeleopPolicy:
         return NONE
 
 
-def _rot(quat_xyzw) -> np.ndarray:
-    x, y, z, w = quat_xyzw
-    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()

@@ -22,10 +22,10 @@ import numpy as np
 from bridge.geometry import polyline_distance
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState, decode, encode
 from bridge.transport import Node, TransportConfig, TransportError, free_tcp_port
-from perception.assembly_depth import HEADING, TopView
-from perception.assembly_node import AssemblyPerception
-from perception.assembly_online import score_steps
-from perception.raycast import Capsule
+from perception.assembly.node import AssemblyPerception
+from perception.assembly.online import score_steps
+from perception.synthetic.raycast import Capsule
+from perception.training.assembly_data import HEADING, TopView
 from robot.assembly import TAKES, AssemblyCell, CellConfig, Job
 from robot.cell_link import CellLink
 from robot.cell_robot import CellRobot

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bridge.messages import ASSEMBLY_TASK
-from perception.assembly_depth import OperatorStyle, TopView, rest_angles
-from perception.assembly_motion import gesture_angles
-from perception.human import BodyPose, Operator
+from perception.synthetic.assembly_motion import gesture_angles
+from perception.synthetic.human import BodyPose, Operator
+from perception.training.assembly_data import OperatorStyle, TopView, rest_angles
 from robot.assembly import TAKES
 
 DEVIATIONS = ("pause", "leave", "skip", "repeat", "out_of_order", "sloppy", "hand_in_path", "drop")

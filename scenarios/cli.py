@@ -40,7 +40,8 @@ def _bench(args: argparse.Namespace) -> int:
 def _models(args: argparse.Namespace) -> int:
     import os
 
-    from perception.model_cache import DEFAULT_MODELS, cache_dir, check_names, model_file, warm
+    from perception.models import store
+    from perception.training.defaults import DEFAULT_MODELS, cache_dir, check_names, model_file, warm
 
     names = args.only.split(",") if args.only else list(DEFAULT_MODELS)
     try:
@@ -55,16 +56,17 @@ def _models(args: argparse.Namespace) -> int:
             os.environ["GESTUREARM_CACHE"] = str(Path(args.into).resolve())
         os.environ["GESTUREARM_SHIPPED_MODELS"] = "0"
         for name in names:
-            (cache_dir() / model_file(name)).unlink(missing_ok=True)
+            for f in store.files(cache_dir() / model_file(name)):
+                f.unlink(missing_ok=True)
     done = warm(names, jobs=args.jobs or os.cpu_count() or 1)
     for name, kind in done.items():
-        print(f"{name}: {kind} ({model_file(name)})")
-    from perception.compiled import compile_kernels as perception_kernels
+        print(f"{name}: {kind} ({model_file(name)}.npz + .json)")
+    from perception.training.warm_kernels import compile_kernels as perception_kernels
     from robot.compiled import compile_kernels as robot_kernels
 
     print("numba kernels: compiling or loading them ...", flush=True)
     print(f"perception kernels: ready in {perception_kernels():.1f} s "
-          "(cached in perception/__pycache__)")
+          "(cached in perception/kernels/__pycache__)")
     print(f"control kernels: ready in {robot_kernels():.1f} s (cached in robot/__pycache__)")
     return 0
 

@@ -13,7 +13,7 @@ def _assembly(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from bridge.errors import GesturearmError
-    from perception.model_cache import default_assembly_model
+    from perception.training.defaults import default_assembly_model
     from scenarios.assembly import AssemblyConfig, run
     from scenarios.assembly_report import compare, gantt, run_metrics, write_report
 

@@ -25,25 +25,25 @@ def _perception(args: argparse.Namespace) -> int:
 
     from perception.draw import draw_result
     from perception.pipeline import Perception, dump_line
-    from perception.posture import PostureClassifier
+    from perception.posture.classifier import PostureClassifier
 
     frames = _frames(args)
     posture = (PostureClassifier.load(Path(args.posture_model)) if args.posture_model else None)
     if posture is None and not args.no_posture:
-        from perception.model_cache import default_posture_model
+        from perception.training.defaults import default_posture_model
 
         posture = default_posture_model()
     centre = None
     if not args.no_centre_model:
-        from perception.centre_model import CentreModel
-        from perception.model_cache import default_centre_model
+        from perception.hands.centre import CentreModel
+        from perception.training.defaults import default_centre_model
 
         centre = (CentreModel.load(Path(args.centre_model)) if args.centre_model
                   else default_centre_model())
     ranker = None
     if not args.no_ranker:
-        from perception.candidate_model import CandidateModel
-        from perception.model_cache import default_candidate_model
+        from perception.hands.candidates import CandidateModel
+        from perception.training.defaults import default_candidate_model
 
         ranker = (CandidateModel.load(Path(args.ranker)) if args.ranker
                   else default_candidate_model())
@@ -76,8 +76,8 @@ def _perception(args: argparse.Namespace) -> int:
                 for msg in per.to_hand_states(res, "world" if frame.frame_id != "camera" else "camera"):
                     node.publish(node.keys.hand(msg.side), msg)
             if gestures is None and not args.no_gestures and frame.frame_id != "camera":
-                from perception.arm_gestures import ArmGestures
-                from perception.model_cache import default_five_state_model
+                from perception.gestures.arm_gestures import ArmGestures
+                from perception.training.defaults import default_five_state_model
 
                 gestures = ArmGestures(default_five_state_model())
             if gestures is not None and frame.frame_id != "camera":
@@ -119,7 +119,7 @@ def _perception(args: argparse.Namespace) -> int:
 def _frames(args: argparse.Namespace):
     kind, _, arg = args.source.partition(":")
     if kind == "recorded":
-        from perception.sources import SR305_CAMERA, RecordedSource
+        from perception.sources.recorded import SR305_CAMERA, RecordedSource
 
         path = Path(arg)
         cam = None
@@ -141,9 +141,9 @@ class _Synthetic:
     def __init__(self, args):
         import numpy as np
 
-        from perception.noise import TofNoise
-        from perception.scene import Camera, SceneConfig, SceneRenderer
-        from perception.scripts import OPERATOR_X, default_operator
+        from perception.synthetic.noise import TofNoise
+        from perception.synthetic.scene import Camera, SceneConfig, SceneRenderer
+        from perception.synthetic.scripts import OPERATOR_X, default_operator
 
         self.cam = Camera.front(args.resolution, operator_x=OPERATOR_X)
         noise = TofNoise.at_mm(args.noise_mm)
@@ -169,7 +169,7 @@ def _synthetic_teleop(args):
 
 
 def _eval_perception(args: argparse.Namespace) -> int:
-    from perception.evaluate import EvalConfig, evaluate, markdown
+    from perception.eval.perception import EvalConfig, evaluate, markdown
     from scenarios.report import write_results
 
     cfg = EvalConfig.quick() if args.quick else EvalConfig()
@@ -189,7 +189,7 @@ def _eval_gestures(args: argparse.Namespace) -> int:
         if not args.data:
             raise GesturearmError("eval gestures --model needs --data DIR (a labelled folder)")
         return _eval_gestures_folder(args)
-    from perception.eval_gestures import evaluate, markdown
+    from perception.eval.gestures import evaluate, markdown
     from scenarios.report import write_results
 
     root = Path(args.data) if args.data else Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -200,8 +200,8 @@ def _eval_gestures(args: argparse.Namespace) -> int:
 
 
 def _train_posture(args: argparse.Namespace) -> int:
-    from perception.folders import load_posture_folder
-    from perception.posture import PostureClassifier
+    from perception.posture.classifier import PostureClassifier
+    from perception.posture.folders import load_posture_folder
 
     crops, labels, skipped = load_posture_folder(Path(args.data))
     for msg in skipped:
@@ -209,16 +209,17 @@ def _train_posture(args: argparse.Namespace) -> int:
     clf = PostureClassifier(args.method, C=args.C, vocabulary_size=args.words)
     clf.fit(crops, labels, progress=lambda it: _progress(it, "features"))
     clf.meta.update(data=str(args.data), skipped=len(skipped))
-    clf.save(Path(args.out))
-    print(json.dumps({"model": args.out, "method": args.method, **clf.meta}))
+    saved = clf.save(Path(args.out))
+    print(json.dumps({"model": str(saved), "description": str(saved.with_suffix(".json")),
+                      "method": args.method, **clf.meta}))
     return 0
 
 
 def _eval_posture(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from perception.folders import load_posture_folder
-    from perception.posture import CLASSES, PostureClassifier
+    from perception.posture.classifier import CLASSES, PostureClassifier
+    from perception.posture.folders import load_posture_folder
 
     clf = PostureClassifier.load(Path(args.model))
     crops, labels, skipped = load_posture_folder(Path(args.data))
@@ -236,8 +237,8 @@ def _eval_posture(args: argparse.Namespace) -> int:
 
 
 def _export_posture(args: argparse.Namespace) -> int:
-    from perception.datasets import tracked_crops
-    from perception.folders import write_posture_folder
+    from perception.posture.folders import write_posture_folder
+    from perception.training.crops import tracked_crops
 
     ops = list(range(args.first_operator, args.first_operator + args.operators))
     samples = _progress(tracked_crops(ops, args.frames, args.resolution, seed=args.seed), "crops")
@@ -385,7 +386,7 @@ def add_teleop_command(sub: argparse._SubParsersAction) -> None:
 
 
 def _import(args: argparse.Namespace) -> int:
-    from perception.gesture_folder import import_msrc12, import_utkinect
+    from perception.skeleton.folder import import_msrc12, import_utkinect
 
     fn = import_msrc12 if args.dataset == "msrc12" else import_utkinect
     src = Path(args.src)
@@ -397,21 +398,22 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _train_gestures(args: argparse.Namespace) -> int:
-    from perception.gesture_folder import read_folder
-    from perception.gesture_model import GestureModel
+    from perception.skeleton.folder import read_folder
+    from perception.skeleton.model import GestureModel
 
     recs = read_folder(Path(args.data))
     model = GestureModel(window_s=args.window).fit(
         recs, progress=lambda it: _progress(it, "recordings", " rec"))
     model.meta["data"] = str(args.data)
-    model.save(Path(args.out))
-    print(json.dumps({"model": args.out, "classes": model.classes, **model.meta}))
+    saved = model.save(Path(args.out))
+    print(json.dumps({"model": str(saved), "description": str(saved.with_suffix(".json")),
+                      "classes": model.classes, **model.meta}))
     return 0
 
 
 def _eval_gestures_folder(args: argparse.Namespace) -> int:
-    from perception.gesture_folder import read_folder
-    from perception.gesture_model import GestureModel, evaluate_folder
+    from perception.skeleton.folder import read_folder
+    from perception.skeleton.model import GestureModel, evaluate_folder
 
     model = GestureModel.load(Path(args.model))
     res = evaluate_folder(model, read_folder(Path(args.data)))

@@ -25,11 +25,11 @@ except ModuleNotFoundError:  # Python 3.10
 from bridge.errors import GesturearmError
 from bridge.geometry import ray_plane
 from bridge.messages import encode
-from perception.arm_gestures import ArmGestures
-from perception.noise import TofNoise
+from perception.gestures.arm_gestures import ArmGestures
 from perception.pipeline import Perception
-from perception.scene import Camera, SceneConfig, SceneRenderer
-from perception.scripts import OPERATOR_X, default_operator
+from perception.synthetic.noise import TofNoise
+from perception.synthetic.scene import Camera, SceneConfig, SceneRenderer
+from perception.synthetic.scripts import OPERATOR_X, default_operator
 from robot.node import AliveChange, ControllerNode, ControllerNodeConfig
 from robot.safety import Status
 from robot.sim import SimWorld
@@ -81,7 +81,7 @@ class TeleopRunConfig:
 def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                  posture=None, five_state=None) -> dict:
     """One lockstep session; writes metrics.json, report.md and PNGs into out_dir."""
-    from perception.model_cache import (
+    from perception.training.defaults import (
         default_candidate_model,
         default_centre_model,
         default_five_state_model,

@@ -42,7 +42,7 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
 
 def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None) -> dict:
     """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits)."""
-    from perception.model_cache import (
+    from perception.training.defaults import (
         default_candidate_model,
         default_centre_model,
         default_five_state_model,

@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.human import ArmPose, BodyPose, Operator
-from perception.poses import face_pronation
-from perception.scene import FLOOR_Z, Camera
-from perception.scripts import OPERATOR_X
+from perception.synthetic.human import ArmPose, BodyPose, Operator
+from perception.synthetic.poses import face_pronation
+from perception.synthetic.scene import FLOOR_Z, Camera
+from perception.synthetic.scripts import OPERATOR_X
 
 DURATION_S = 36.0
 PERCEPTION_DOWN = (18.5, 19.1)  # [s] the perception node is gone

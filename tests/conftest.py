@@ -62,8 +62,8 @@ def world():
 @pytest.fixture(scope="session")
 def posture_model():
     """A small shape_svm posture model trained on tracked synthetic crops (a few seconds)."""
-    from perception.datasets import tracked_crops
-    from perception.posture import PostureClassifier
+    from perception.posture.classifier import PostureClassifier
+    from perception.training.crops import tracked_crops
 
     crops = list(tracked_crops(list(range(5)), 16, "224x171", seed=11))
     return PostureClassifier("shape_svm").fit([c.depth for c in crops], [c.posture for c in crops])
@@ -73,7 +73,7 @@ def posture_model():
 def assembly_model():
     """The default assembly classifier (rendered top-view operators; trained once, ~60 s,
     then cached under GESTUREARM_CACHE)."""
-    from perception.model_cache import default_assembly_model
+    from perception.training.defaults import default_assembly_model
 
     return default_assembly_model()
 
@@ -82,6 +82,6 @@ def assembly_model():
 def five_state_model():
     """The default five-state classifier (trained on rendered front-view operators, ~1 min on
     2 cores, then cached under GESTUREARM_CACHE)."""
-    from perception.model_cache import default_five_state_model
+    from perception.training.defaults import default_five_state_model
 
     return default_five_state_model()
