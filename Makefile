@@ -1,17 +1,20 @@
 # The two supported commands (see README): `make demo` and `make test`.
-# Both create .venv on first use; the top-level packages have generic names
-# (`robot`, `bridge`), so the venv is the supported install.
+# Both create .venv on first use and install into it from the lock file (constraints.txt,
+# remade by `make lock`); the top-level packages have generic names (`robot`, `bridge`),
+# so the venv is the supported install.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+LOCK   := constraints.txt
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint lock clean
 
-$(STAMP): pyproject.toml
+# PIP_CONSTRAINT also holds for the build backend pip sets up for the editable install
+$(STAMP): pyproject.toml $(LOCK)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	PIP_CONSTRAINT=$(CURDIR)/$(LOCK) $(BIN)/python -m pip install --quiet --upgrade pip
+	PIP_CONSTRAINT=$(CURDIR)/$(LOCK) $(BIN)/python -m pip install --quiet -e '.[test]'
 	@touch $(STAMP)
 
 demo: $(STAMP)
@@ -25,14 +28,24 @@ demo: $(STAMP)
 # long groups go out first, in tests/conftest.py's order, not xdist's most-tests-first);
 # the ones that time processes and networks on the wall clock (marked
 # serial) run afterwards on an otherwise idle machine.
-test: $(STAMP)
+test: $(STAMP) lint
 	GESTUREARM_CACHE=$${GESTUREARM_CACHE:-$(CURDIR)/.pytest_cache/gesturearm} $(BIN)/gesturearm models
 	$(BIN)/python -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder -m "not serial"
 	$(BIN)/python -m pytest -q -m serial
 
 lint: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	$(BIN)/ruff check .
+
+# Refresh the lock: resolve pyproject.toml's ranges afresh in a scratch venv and pin what
+# it installed (pip, setuptools and wheel included).
+lock:
+	rm -rf .lock-venv
+	$(PYTHON) -m venv .lock-venv
+	.lock-venv/bin/python -m pip install --quiet --upgrade pip setuptools wheel
+	.lock-venv/bin/python -m pip install --quiet -e '.[test,dev]'
+	( echo "# The lock: what \`make demo\` / \`make test\` install (made by \`make lock\` from pyproject.toml)."; \
+	  .lock-venv/bin/python -m pip freeze --all --exclude-editable ) > $(LOCK)
+	rm -rf .lock-venv
 
 clean:
 	rm -rf out .pytest_cache

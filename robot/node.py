@@ -23,7 +23,7 @@ import time
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -42,6 +42,35 @@ from robot.teleop import Decision, TeleopConfig, TeleopPolicy
 log = logging.getLogger("gesturearm.controller")
 
 _STOP_REASONS = ("stale_input", "perception_lost")
+
+
+class TickRecord(NamedTuple):
+    """One control tick, as the node logs it."""
+
+    t_ns: int  # [ns] the tick's time
+    dq: np.ndarray  # [rad/s] commanded joint velocities
+    ddq: np.ndarray  # [rad/s^2] commanded joint accelerations
+    status: int  # the controller's `Status` code
+    engaged: bool  # a hand was steering
+
+
+class StatusChange(NamedTuple):
+    """The controller's status when it changed."""
+
+    t_ns: int
+    status: str  # `Status` name
+    engaged: bool
+
+
+class Move(NamedTuple):
+    """A move the policy asked for (pointing, hello, home, ...)."""
+
+    t_ns: int
+    action: str
+    reason: str
+    goal: np.ndarray | None  # [m] the goal position, world frame (None: no position)
+    clamped: bool  # the goal was clamped into the workspace
+    reachable: bool
 
 
 @dataclass
@@ -91,10 +120,10 @@ class ControllerNode:
         self.superseded = 0  # HandStates skipped in real time because a newer one had come
         self.seq = 0
         self.latency_ns: list[int] = []
-        self.moves: list[tuple] = []  # (t_ns, action, reason, goal position, clamped, reachable)
+        self.moves: list[Move] = []
         self.trajectory: list[np.ndarray] = []
-        self.ticks_log: list[tuple] = []  # (t_ns, dq, ddq, status code, engaged) per tick
-        self.status_log: list[tuple[int, str, bool]] = []  # (t_ns, status, engaged) on change
+        self.ticks_log: list[TickRecord] = []  # every tick
+        self.status_log: list[StatusChange] = []  # on change
         self._pending_stamp: int | None = None
         self._perception_stamp = 0
         self._last_status: tuple[str, bool] | None = None
@@ -188,13 +217,13 @@ class ControllerNode:
             p, clamped = self.config.controller.safety.workspace.clamp(goal.translation)
             goal = pin.SE3(goal.rotation, p)
             ok = self.controller.move_to(goal)
-            self.moves.append((self._now_ns, d.action, d.reason, p.copy(), bool(clamped), ok))
+            self.moves.append(Move(self._now_ns, d.action, d.reason, p.copy(), bool(clamped), ok))
             log.info("%s (%s) to %s%s%s", d.action, d.reason, np.round(p, 3),
                      " (clamped into the workspace)" if clamped else "", "" if ok else ": unreachable")
         elif d.action == "acknowledge":
             self.controller.set_gripper(0.0)  # a nod of the gripper: close, then open again
             self._ack_until_ns = self._now_ns + 500_000_000
-            self.moves.append((self._now_ns, d.action, d.reason, None, False, True))
+            self.moves.append(Move(self._now_ns, d.action, d.reason, None, False, True))
 
     _now_ns = 0
 
@@ -220,10 +249,10 @@ class ControllerNode:
         status = self.status_label(tick)
         if (status, self.policy.engaged) != self._last_status:
             self._last_status = (status, self.policy.engaged)
-            self.status_log.append((now_ns, status, self.policy.engaged))
+            self.status_log.append(StatusChange(now_ns, status, self.policy.engaged))
         if self.config.record:
             self.trajectory.append(np.append(tick.q, tick.finger))
-            self.ticks_log.append((now_ns, tick.dq.copy(), tick.ddq.copy(), int(tick.status),
+            self.ticks_log.append(TickRecord(now_ns, tick.dq.copy(), tick.ddq.copy(), int(tick.status),
                                    self.policy.engaged))
         if self.node is not None and self.ticks % self.config.state_period_ticks == 0:
             self._publish_state(now_ns, tick, status)

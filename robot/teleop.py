@@ -221,7 +221,8 @@ class TeleopPolicy:
         p = self._tcp0.translation + cfg.scale * (centre - self._hand0)
         rot = self._tcp0.rotation
         if cfg.follow_orientation:
-            rot = matrix_from_quat_xyzw(quat_xyzw) @ self._rot_hand0.T @ rot  # the hand's rotation since engage
+            # the hand's rotation since engage
+            rot = matrix_from_quat_xyzw(quat_xyzw) @ self._rot_hand0.T @ rot
         return pin.SE3(rot, p)
 
     def check(self, now_ns: int) -> Decision:

@@ -119,7 +119,6 @@ class AssemblyClassifier(StoredModel):
             best, _ = self.join_or_screw(features)
         return best, s
 
-
     # -- persistence (perception.models) ---------------------------------------------------------
     def _is_fitted(self) -> bool:
         return bool(self.hmms)
@@ -142,8 +141,8 @@ class AssemblyClassifier(StoredModel):
         return out
 
     def _fitted_json(self) -> dict:
-        return {"reject_per_frame": self.reject_per_frame, "none_margin_per_frame": self.none_margin_per_frame,
-                "mean_frames": self.mean_frames}
+        return {"reject_per_frame": self.reject_per_frame,
+                "none_margin_per_frame": self.none_margin_per_frame, "mean_frames": self.mean_frames}
 
     @classmethod
     def _from_arrays(cls, arrays: dict[str, np.ndarray], header: dict) -> AssemblyClassifier:

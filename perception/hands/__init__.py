@@ -5,10 +5,10 @@ their shared types.
 """
 
 from perception.hands.candidates import CandidateModel
-from perception.hands.centre import CentreModel
+from perception.hands.centre import CentreModel, apply_surface_bias
 from perception.hands.geodesic import BodyGraph, build_graph
 from perception.hands.top_tracker import TopViewConfig, TopViewTracker, assembly_feature
-from perception.hands.tracker import HandTracker, apply_surface_bias
+from perception.hands.tracker import HandTracker
 from perception.hands.types import TRACKER_VERSION, Hand, TrackerConfig, TrackResult
 
 __all__ = ["TRACKER_VERSION", "BodyGraph", "CandidateModel", "CentreModel", "Hand", "HandTracker",

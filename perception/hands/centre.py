@@ -149,3 +149,21 @@ class CentreModel(FlatTreesModel):
     def _requires(cls) -> dict[str, int]:
         """The posture features' format it reads."""
         return {"posture_format": POSTURE_FORMAT}
+
+
+def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.014) -> None:
+    """Push the surface centroid back along the view ray to the hand's volume centre.
+
+    An open hand: `palm_bias_m` (half its thickness plus the fingers' share);
+    a fist or an unknown blob: 0.65 of the blob's radius (the visible cap of a
+    ball has its centroid 2/3 r in front of the centre). Both measured on
+    synthetic hands (needed offset p50: palm 12-16 mm, fist 0.62-0.69 r).
+    """
+    if not hand.detected:
+        return
+    p = hand.p_surface if hand.p_surface is not None else hand.p_camera
+    if posture == "palm":
+        bias = palm_bias_m
+    else:
+        bias = 0.65 * np.sqrt(hand.area_m2 / np.pi)
+    hand.p_camera = p + bias * p / np.linalg.norm(p)

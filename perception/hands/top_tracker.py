@@ -191,7 +191,6 @@ class TopViewTracker(HandTracker):
         return TrackResult(hands, frame.to_world(head_p), int(np.count_nonzero(body2d)) * stride ** 2,
                            ms, True)
 
-
     def _by_shoulder(self, cands: list[Hand], head_p: np.ndarray, right_axis: np.ndarray
                      ) -> dict[str, Hand] | None:
         """Sides from the shoulder and elbow each route passes (its fourth point of six,

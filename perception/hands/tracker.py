@@ -31,12 +31,14 @@ import cv2
 import numpy as np
 
 from bridge.geometry import quat_xyzw_from_matrix
+from bridge.messages import SIDES
 from perception.body import HAND
 from perception.hands.candidates import CandidateModel
 from perception.hands.candidates import features as candidate_features
 from perception.hands.choice import HAND_REACH_M, head_node, head_part
 from perception.hands.geodesic import BodyGraph, build_graph, local_maxima
 from perception.hands.search import BodyView, branch_hands, choose, near_hands
+from perception.hands.sides import assign_sides
 from perception.hands.types import Hand, TrackerConfig, TrackResult
 from perception.kernels import hand as hk
 from perception.kernels import image as ik
@@ -364,37 +366,7 @@ class HandTracker:
 
     def _associate(self, frame: DepthFrame, cands: list[Hand], head_p: np.ndarray,
                    right_axis: np.ndarray) -> dict[str, Hand]:
-        cfg = self.config
-        out = {s: Hand(s, False) for s in ("left", "right")}
-        sides: list[str] = []
-        if cands and self._prev:
-            best, best_cost = None, np.inf
-            options = [("left", "right"), ("right", "left")] if len(cands) == 2 else [("left",), ("right",)]
-            for opt in options:
-                cost, ok = 0.0, True
-                for h, s in zip(cands, opt):
-                    if s in self._prev:
-                        dist = np.linalg.norm(h.p_camera - self._prev[s])
-                        if dist > cfg.assoc_max_m:
-                            ok = False
-                        cost += dist
-                    else:
-                        cost += cfg.assoc_max_m
-                if ok and cost < best_cost:
-                    best, best_cost = opt, cost
-            if best is not None:
-                sides = list(best)
-        if not sides:
-            sides = ["right" if (h.p_camera - head_p) @ right_axis > 0 else "left" for h in cands]
-            if len(sides) == 2 and sides[0] == sides[1]:
-                lat = [(h.p_camera - head_p) @ right_axis for h in cands]
-                sides = ["right", "left"] if lat[0] > lat[1] else ["left", "right"]
-        new_prev = {}
-        for h, s in zip(cands, sides):
-            h.side = s
-            out[s] = h
-            new_prev[s] = h.p_camera
-        self._prev = new_prev
+        out, self._prev = assign_sides(cands, self._prev, head_p, right_axis, self.config.assoc_max_m)
         return out
 
     @staticmethod
@@ -405,22 +377,4 @@ class HandTracker:
 
 def _empty(ms: dict[str, float]) -> TrackResult:
     """The result of a frame that holds no person (or too little of one)."""
-    return TrackResult({s: Hand(s, False) for s in ("left", "right")}, None, 0, ms, False)
-
-
-def apply_surface_bias(hand: Hand, posture: str, palm_bias_m: float = 0.014) -> None:
-    """Push the surface centroid back along the view ray to the hand's volume centre.
-
-    An open hand: `palm_bias_m` (half its thickness plus the fingers' share);
-    a fist or an unknown blob: 0.65 of the blob's radius (the visible cap of a
-    ball has its centroid 2/3 r in front of the centre). Both measured on
-    synthetic hands (needed offset p50: palm 12-16 mm, fist 0.62-0.69 r).
-    """
-    if not hand.detected:
-        return
-    p = hand.p_surface if hand.p_surface is not None else hand.p_camera
-    if posture == "palm":
-        bias = palm_bias_m
-    else:
-        bias = 0.65 * np.sqrt(hand.area_m2 / np.pi)
-    hand.p_camera = p + bias * p / np.linalg.norm(p)
+    return TrackResult({s: Hand(s, False) for s in SIDES}, None, 0, ms, False)

@@ -47,7 +47,6 @@ def orientation_histograms(img, cell, bins):
     return out
 
 
-
 @njit(cache=True, nogil=True)
 def _cholesky_solve(G, b, k):
     """Solve G[:k, :k] x = b[:k] for a symmetric positive definite G by its Cholesky

@@ -59,7 +59,8 @@ class StoredModel:
     @classmethod
     def _requires(cls) -> dict[str, int]:
         """Format numbers of other parts the model was fitted on (e.g. the features'),
-        written beside it and checked on load."""
+        written beside it and checked on load.
+        """
         return {}
 
     def _is_fitted(self) -> bool:

@@ -104,7 +104,8 @@ class RbfSvm(Block):
 
     def predict_index(self, X: np.ndarray) -> np.ndarray:
         """The class index of each row: binary by the sign, else libsvm's one-vs-one vote
-        (a tie goes to the lower index, as libsvm's)."""
+        (a tie goes to the lower index, as libsvm's).
+        """
         n = len(self.n_support)
         if n == 2:
             return (self.decision(X) > 0).astype(int)
@@ -224,7 +225,7 @@ class DiscreteHmm(Block):
                    np.asarray(hmm.emissionprob_, float))
 
     def log_likelihood(self, symbols: np.ndarray) -> float:
-        """log P(symbols) by the forward pass, rescaled at every step (-inf: impossible)."""
+        """Log P(symbols) by the forward pass, rescaled at every step (-inf: impossible)."""
         s = np.asarray(symbols, dtype=np.int64).ravel()
         if len(s) == 0:
             return 0.0

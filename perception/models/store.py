@@ -56,6 +56,7 @@ def exists(path: str | os.PathLike) -> bool:
 
 
 def remedy(kind: str) -> str:
+    """How to make a new model of `kind` (the end of every error message here)."""
     return f"make a new one with `{RETRAIN.get(kind, DEFAULT_RETRAIN)}`"
 
 
@@ -135,7 +136,7 @@ def _version() -> str:
 
 
 def _jsonable(o: Any) -> Any:
-    """numpy scalars and arrays, tuples and paths as JSON."""
+    """Numpy scalars and arrays, tuples and paths as JSON."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):

@@ -119,7 +119,8 @@ class PostureClassifier(StoredModel):
 
     def _fit_svm(self, X: np.ndarray, y: np.ndarray, scaled: bool, name: str):
         """An RBF SVM (C, gamma as scikit-learn's "scale") on X, standardised first when
-        `scaled`: (svm, scaler or None)."""
+        `scaled`: (svm, scaler or None).
+        """
         scaler = StandardScaler().fit(X) if scaled else None
         Z = scaler.transform(X) if scaled else X
         gamma = scale_gamma(Z)
@@ -251,5 +252,6 @@ class PostureClassifier(StoredModel):
         obj.vocabulary_ = Nearest.read(arrays, "vocabulary") if "vocabulary" in has else None
         if (obj.method == "shape_svm") != (obj.scaler_ is not None) or \
                 (obj.method == "sift_bow_svm") != (obj.vocabulary_ is not None):
-            raise ValueError(f"a {obj.method} model needs {'a scaler' if obj.method == 'shape_svm' else 'a vocabulary'}")
+            need = "a scaler" if obj.method == "shape_svm" else "a vocabulary"
+            raise ValueError(f"a {obj.method} model needs {need}")
         return obj

@@ -52,7 +52,10 @@ def import_graph() -> dict[str, set[str]]:
                 if node.level:
                     up = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
                     base = ".".join(up + ([base] if base else []))
-                names = [f"{base}.{a.name}" for a in node.names] + [base]
+                # `from pkg import mod` depends on mod (initialising pkg on the way is not a
+                # dependency on what pkg's __init__ exports); `from pkg import name`, on pkg
+                names = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
+                         for a in node.names]
             for n in names:
                 target = _resolve(n, modules)
                 if target and target != me:

@@ -100,7 +100,7 @@ def test_bad_transport_settings_raise_clear_errors(tmp_path):
 
 
 def test_bench_bridge_quick_run_writes_every_key(tmp_path):
-    from scenarios.bench_bridge import main
+    from scenarios.bench.bridge import main
 
     res = main(tmp_path / "bridge.json", quick=True)
     assert (tmp_path / "bridge.json").exists() and (tmp_path / "bridge.md").exists()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from scenarios.assembly import AssemblyConfig, run
+from scenarios.assembly.scenario import AssemblyConfig, run
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def test_anticipation_shortens_the_cycle_on_the_same_operator(clean_runs):
     """The anticipative robot has the parts ready while the reactive one waits to be asked.
     Both meet the same operator: its own work (the cycle less its waits) is the same, and
     no policy can beat the bound that work sets."""
-    from scenarios.assembly_report import compare, run_metrics
+    from scenarios.assembly.report import compare, run_metrics
 
     m = {p: run_metrics(res) for p, res in clean_runs.items()}
     a, r = m["anticipative"], m["reactive"]
@@ -75,7 +75,7 @@ def test_the_arm_keeps_off_the_tray_the_box_sweep_passes_while_the_operator_uses
 def test_policies_are_compared_on_the_cycles_both_runs_have():
     """Cycle i is the same operator in either run; a longer run's extra cycles (another
     operator) do not enter the comparison."""
-    from scenarios.assembly_report import compare
+    from scenarios.assembly.report import compare
 
     def metrics(cycles, idle):
         return {"cycle_time_s": {"mean": sum(cycles) / len(cycles), "per_cycle": cycles},

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from scenarios.assembly import AssemblyConfig, run, step_accuracy
+from scenarios.assembly.scenario import AssemblyConfig, run, step_accuracy
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +23,7 @@ def runs(assembly_model):
 
 
 def test_the_cycle_ends_with_every_part_delivered_and_no_contact(runs):
-    from scenarios.assembly_report import run_metrics
+    from scenarios.assembly.report import run_metrics
 
     for pol, res in runs.items():
         assert not res.timed_out, pol
@@ -52,7 +52,7 @@ def test_every_unusual_event_is_handled(runs):
     is tested in test_assembly_cell; here a gesture deviation the recogniser misreads (its
     G3/G4 confusion, README) may go unhandled once, and only with the cycle still ending,
     every part delivered and no contact (the other tests of this module)."""
-    from scenarios.assembly_report import unusual_events
+    from scenarios.assembly.report import unusual_events
 
     recogniser_level = ("repeat", "out_of_order", "sloppy")
     for pol, res in runs.items():

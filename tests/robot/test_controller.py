@@ -174,7 +174,6 @@ def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm, 
 def test_a_30hz_target_stream_is_followed_smoothly_and_its_noise_is_not_amplified(arm):
     """Camera-rate targets: the reference interpolates between samples (no ringing)."""
 
-
     q0 = arm.q_home()
     T0 = arm.fk(q0)
     quat = pin.Quaternion(T0.rotation)

@@ -7,8 +7,8 @@ waits for parts, which the robot causes, may differ.
 
 from __future__ import annotations
 
-from scenarios.assembly import deviation_plan
-from scenarios.assembly_operator import AssemblyOperator
+from scenarios.assembly.operator import AssemblyOperator
+from scenarios.assembly.scenario import deviation_plan
 
 FRAMES = 15 * 300  # five minutes at the top view's 15 Hz: bounded whatever happens
 

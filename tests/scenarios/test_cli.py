@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from scenarios import bench_robot
+from scenarios.bench import robot as bench_robot
 from scenarios.cli import build_parser, main
 from scenarios.robot_demo import DemoConfig, run
 
@@ -73,3 +73,12 @@ def test_teleop_config_file_is_read_and_mistakes_are_named(tmp_path):
     bad.write_text("scale = [\n")
     with pytest.raises(GesturearmError, match="bad.toml"):
         TeleopRunConfig.from_toml(bad)
+
+
+def test_the_cli_reference_page_is_what_the_parser_says():
+    """docs/cli.md is made from the parser; remake it with
+    `python -m scenarios.cli.reference > docs/cli.md` after changing a command."""
+    from scenarios.cli.reference import markdown
+    from scenarios.paths import PROJECT_ROOT
+
+    assert (PROJECT_ROOT / "docs" / "cli.md").read_text() == markdown()

@@ -69,7 +69,8 @@ def test_bad_folders_are_named_errors(tmp_path):
     with pytest.raises(PerceptionError, match="shoulder_left"):
         read_folder(tmp_path)
     np.savez(tmp_path / "old.npz")
-    (tmp_path / "old.json").write_text(json.dumps({"kind": "gestures", "format": 1, "requires": {"features": 0}}))
+    old = {"kind": "gestures", "format": 1, "requires": {"features": 0}}
+    (tmp_path / "old.json").write_text(json.dumps(old))
     r = _cli("eval", "gestures", "--model", str(tmp_path / "old.npz"), "--data", str(tmp_path),
              "--json", str(tmp_path / "x.json"))
     assert r.returncode == 2 and "fitted on {'features': 0}; this build computes" in r.stderr

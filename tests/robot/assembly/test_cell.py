@@ -161,7 +161,7 @@ def test_an_operator_standing_idle_gets_the_next_part_whatever_the_policy():
 
 
 def test_scenario_config_refuses_nonsense():
-    from scenarios.assembly import AssemblyConfig
+    from scenarios.assembly.scenario import AssemblyConfig
 
     with pytest.raises(ValueError, match="cycles"):
         AssemblyConfig(cycles=0)

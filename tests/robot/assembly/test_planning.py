@@ -11,6 +11,7 @@ import numpy as np
 
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState
 from robot.assembly import AssemblyCell, CellConfig, Job
+from robot.assembly.planning import sweep_windows
 
 
 def _hand(t):
@@ -52,7 +53,7 @@ def test_a_part_whose_tray_a_sweep_will_close_goes_first():
     # c1 held first would put c2 there only after the sweep (12.25 s, needed at 11 s);
     # c2 first is placed at 5 s and c1 at 10 s (needed at 9 s): less late
     cell, now = _cell_after_c3_placed(step_s=2.0, sweeps={"G5": ("left",)})
-    assert cell._sweep_windows("left", cell.upcoming_steps(3)) == [(6.0, 10.0)]
+    assert sweep_windows(cell, "left", cell.upcoming_steps(3)) == [(6.0, 10.0)]
     assert cell.decide(now, robot_busy=False) == Job("c2", "left", 1, 1)
 
 

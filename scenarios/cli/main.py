@@ -24,11 +24,11 @@ def _robot_demo(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     if args.what == "robot":
-        from scenarios.bench_robot import main
+        from scenarios.bench.robot import main
 
         main(Path(args.json), n=args.n, seed=args.seed)
     elif args.what == "bridge":
-        from scenarios.bench_bridge import main as bridge_main
+        from scenarios.bench.bridge import main as bridge_main
 
         bridge_main(Path(args.json), quick=args.quick)
     else:
@@ -129,26 +129,25 @@ def build_parser() -> argparse.ArgumentParser:
                         help="processes in parallel (default: one per core)")
     models.set_defaults(func=_models)
 
-    from scenarios.cli_bridge import add_bridge_commands
+    from scenarios.cli.bridge import add_bridge_commands
 
     add_bridge_commands(sub)
 
-    from scenarios.cli_perception import (
-        add_export_command,
-        add_gesture_folder_commands,
-        add_perception_commands,
-        add_teleop_command,
-    )
+    from scenarios.cli.evals import add_eval_train_commands, add_export_command
+    from scenarios.cli.gestures import add_gesture_folder_commands
+    from scenarios.cli.perception import add_perception_command
+    from scenarios.cli.teleop import add_teleop_command
 
     ev = sub.add_parser("eval", help="evaluations on held-out data (JSON + markdown + PNG)")
     ev_sub = ev.add_subparsers(dest="what", metavar="WHAT", required=True)
     tr = sub.add_parser("train", help="train a model on a folder of labelled data")
     tr_sub = tr.add_subparsers(dest="what", metavar="WHAT", required=True)
-    add_perception_commands(sub, ev_sub, tr_sub)
+    add_perception_command(sub)
+    add_eval_train_commands(ev_sub, tr_sub)
     add_export_command(sub)
     add_teleop_command(sub)
     add_gesture_folder_commands(sub, tr_sub)
-    from scenarios.cli_assembly import add_assembly_command
+    from scenarios.cli.assembly import add_assembly_command
 
     add_assembly_command(sub)
     return parser
@@ -162,7 +161,3 @@ def main(argv: list[str] | None = None) -> int:
     except GesturearmError as exc:
         print(f"gesturearm: error: {exc}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -46,68 +46,10 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, CellState, HandState
-
-TAKES = {0: ("c1", "right"), 1: ("c2", "left"), 4: ("c3", "right")}  # step -> (component, slot)
-
-
-@dataclass
-class CellConfig:
-    """Settings of the state machine."""
-
-    policy: str = "anticipative"  # or "reactive"
-    min_confidence: float = 0.5
-    margin_s: float = 3.0  # a part should wait this long in its slot before it is needed
-    wait_s: float = 2.0  # the operator idle this long with the next take's slot empty: fetch it
-    fetch_s: float = 7.0  # first guess of a fetch's duration [s], then measured
-    step_s: float = 2.5  # first guess of a step (rest + gesture) [s], then measured per gesture
-    away_s: float = 1.5  # no hand seen this long: the operator has left
-    pause_s: float = 6.0  # no step change this long (and not waiting for a part): a pause
-    # takes planned ahead, from the one under way: 4, so that while the two slots hold the
-    # parts of the next two takes, the two after them (one per slot) are both in the plan
-    horizon: int = 4
-    # anticipative: when a fetch starts. "asap": as soon as the arm is free and a planned
-    # take's slot is free (or it can be picked ahead); "latest": at its latest start time,
-    # just in time. Measured on the scenario: with one arm about as fast as the operator,
-    # any error of the predicted step times makes a just-in-time part late, and the arm
-    # cannot win back the time it stood idle; a part placed early costs nothing
-    start: str = "asap"
-    # trays a gesture's hands sweep past without taking from them (the box stands beyond the
-    # left tray for the operator): closed to the arm from the step before it, while it is
-    # under way, to the end of the gesture; at most `sweep_max_s` each (a recogniser that
-    # never sees the end does not close a tray for good; a slow operator's screw takes 6 s)
-    sweeps: dict = field(default_factory=lambda: {"G5": ("left",)})
-    sweep_max_s: float = 8.0
-    # a take's tray stays closed after its part was lifted, while the hand draws back
-    # (until the take is recognised done, and at most this long) [s]
-    retract_s: float = 1.5
-
-    def __post_init__(self) -> None:
-        if self.policy not in ("anticipative", "reactive"):
-            raise ValueError(f"policy must be 'anticipative' or 'reactive', got {self.policy!r}")
-        if self.start not in ("asap", "latest"):
-            raise ValueError(f"start must be 'asap' or 'latest', got {self.start!r}")
-
-
-@dataclass(frozen=True)
-class Job:
-    """One fetch: component into slot, for take `step` of task cycle `cycle`."""
-
-    component: str
-    slot: str
-    step: int
-    cycle: int
-
-
-@dataclass
-class CellLog:
-    """Every state change and event, with the time [s]."""
-
-    transitions: list[tuple[float, str, str, str]] = field(default_factory=list)  # t, from, to, why
-    events: list[tuple[float, str, str]] = field(default_factory=list)  # t, event, reaction
-    counts: dict = field(default_factory=lambda: defaultdict(int))
+from robot.assembly.config import TAKES, CellConfig, CellEvent, CellLog, CellTransition, Job
+from robot.assembly.planning import first_fetch
 
 
 class AssemblyCell:
@@ -239,25 +181,6 @@ class AssemblyCell:
                 k, c = 0, c + 1
         return out
 
-    def _sweep_windows(self, slot: str, steps: list) -> list[tuple[float, float]]:
-        """When (from now [s]) `slot` is predicted closed by a sweeping gesture: from the start
-        of the step before it to its end (`slot_open`'s rule, on the predicted step times).
-        """
-        sweeps = self.config.sweeps
-        out = []
-        for i, (_c, k, t) in enumerate(steps):
-            if slot in sweeps.get(self.task[k], ()) and i + 1 < len(steps):
-                out.append((steps[i - 1][2] if i > 0 else 0.0, steps[i + 1][2]))
-        return out
-
-    @staticmethod
-    def _open_at(t: float, windows: list[tuple[float, float]]) -> float:
-        """The first time >= t outside every window."""
-        for a, b in sorted(windows):
-            if a <= t < b:
-                t = b
-        return t
-
     def decide(self, now_s: float, robot_busy: bool) -> Job | None:
         """The fetch to start now, if any (None while the robot is busy)."""
         cfg = self.config
@@ -322,7 +245,7 @@ class AssemblyCell:
         if not waiting:
             free = [(c, k, t) for c, k, t in takes if self.placed[TAKES[k][1]] is None]
             if cfg.policy == "anticipative" and takes:
-                free = [self._first_fetch(takes, free, upcoming, steps)]
+                free = [first_fetch(self, takes, free, upcoming, steps)]
             if not free:
                 return None  # every slot still holds the part of an earlier take
             c, k, _ = free[0]
@@ -350,61 +273,6 @@ class AssemblyCell:
         self.done_jobs.add((c, k))
         self._set_state("fetching", f"{comp} for step {k} of cycle {c} ({cfg.policy})")
         return job
-
-    def _first_fetch(self, takes: list, free: list, upcoming: list,
-                     steps: list) -> tuple[int, int, float]:
-        """Which part to fetch first: the next take's, or the first later one for the other
-        slot? Whichever order leaves the parts less late, on the predicted step times; ties
-        ("asap"): the order that has both in place sooner; then the part whose slot is free,
-        then the next take's.
-
-        Either slot may still hold the part of the take before: the part is then picked
-        ahead (the robot holds it above the feeder until the slot is free), and an arm
-        holding a part is an arm that cannot fetch another. A slot a gesture will sweep past
-        (`sweeps`) takes a part only before or after that gesture. `steps`: upcoming_steps().
-        """
-        x = takes[0]
-        slot_x = TAKES[x[1]][1]
-        others = [f for f in takes if TAKES[f[1]][1] != slot_x]
-        if not others:
-            return x  # nothing else to do (picked ahead if its slot is busy)
-        y = others[0]
-        x_free, y_free = x in free, y in free
-        F, margin = self.fetch_duration, self.config.margin_s
-        pick, place = 0.55 * F, 0.45 * F  # feeder -> lifted part; lifted part -> slot, back
-        t_x, t_y = self._slot_free_in(x, x_free, upcoming), self._slot_free_in(y, y_free, upcoming)
-        win_x = self._sweep_windows(slot_x, steps)
-        win_y = self._sweep_windows(TAKES[y[1]][1], steps)
-        need_x, need_y = x[2] - margin, y[2] - margin
-        # order A: x first (placed once its slot is free and open), then y
-        ax = self._open_at(max(pick, t_x), win_x) + place
-        ay = self._open_at(max(ax + pick, t_y), win_y) + place
-        late_a = max(0.0, ax - need_x, ay - need_y)
-        # order B: y first, then x
-        by = self._open_at(max(pick, t_y), win_y) + place
-        bx = self._open_at(max(by + pick, t_x), win_x) + place
-        late_b = max(0.0, by - need_y, bx - need_x)
-        if late_a != late_b:
-            return x if late_a < late_b else y
-        # neither order late (or both as late): as soon as it can ("asap"), the order that has
-        # both parts in place sooner, so the arm does not stand holding a part while the other
-        # slot is free; then the part whose slot is free, then the next take's
-        end_a, end_b = max(ax, ay), max(bx, by)
-        if self.config.start == "asap" and end_a != end_b:
-            return x if end_a < end_b else y
-        return y if y_free and not x_free else x
-
-    def _slot_free_in(self, take: tuple[int, int, float], is_free: bool, upcoming: list) -> float:
-        """Seconds until the slot of `take` is free: now if it is, else once the operator has
-        taken the part in it, that of the take before in the same slot (under way now when it
-        is not among the upcoming ones), halfway through that step.
-        """
-        if is_free:
-            return 0.0
-        slot = TAKES[take[1]][1]
-        before = [(t, k) for _c, k, t in upcoming if TAKES[k][1] == slot and t < take[2]]
-        t0, k0 = before[-1] if before else (0.0, self.step)
-        return t0 + 0.5 * self.step_duration(self.task[k0])
 
     def slot_open(self, slot: str) -> bool:
         """May the arm go down to `slot` now? Not while the operator's hands are, or are about
@@ -467,13 +335,13 @@ class AssemblyCell:
 
     # -- log -------------------------------------------------------------------------------
     def _event(self, name: str, reaction: str) -> None:
-        self.log.events.append((self._now, name, reaction))
+        self.log.events.append(CellEvent(self._now, name, reaction))
         self.log.counts[name] += 1
         self._emit(self.state, name, True, reaction)
 
     def _set_state(self, new: str, why: str) -> None:
         if new != self.state:
-            self.log.transitions.append((self._now, self.state, new, why))
+            self.log.transitions.append(CellTransition(self._now, self.state, new, why))
             previous, self.state = self.state, new
             self._emit(previous, why, False, "")
 

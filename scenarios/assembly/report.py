@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from robot.model import ArmModel
-from scenarios.assembly import RunResult, step_accuracy
+from scenarios.assembly.scenario import RunResult, step_accuracy
 from scenarios.report import limit_violations
 
 # "hold" (a part picked ahead, waiting above its feeder for the slot) is waiting, not work
@@ -29,7 +29,7 @@ def unusual_events(res: RunResult) -> dict:
     """Each planned deviation: did it happen, what was the reaction, was it handled."""
     acts = res.operator.run.activities
     dev = {a.deviation: a for a in acts if a.deviation}
-    events = [(t, e) for t, e, _ in res.cell_log.events]
+    events = [(e.t_s, e.event) for e in res.cell_log.events]
     steps = res.step_log
     done_cycles = len(res.operator.run.cycle_ends)
     completed = not res.timed_out and done_cycles >= 1

@@ -14,8 +14,8 @@ def _assembly(args: argparse.Namespace) -> int:
 
     from bridge.errors import GesturearmError
     from perception.training.defaults import default_assembly_model
-    from scenarios.assembly import AssemblyConfig, run
-    from scenarios.assembly_report import compare, gantt, run_metrics, write_report
+    from scenarios.assembly.report import compare, gantt, run_metrics, write_report
+    from scenarios.assembly.scenario import AssemblyConfig, run
 
     if args.cycles < 1:
         raise GesturearmError(f"--cycles must be at least 1, got {args.cycles}")

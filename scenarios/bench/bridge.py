@@ -22,9 +22,8 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.messages import HandState, decode, encode
 from bridge.transport import Node, TransportConfig, free_tcp_port
+from scenarios.paths import PROJECT_ROOT
 from scenarios.report import p50_p99, write_results
-
-ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = """
 import sys, time
@@ -60,9 +59,9 @@ def _spawn(rate: float, n: int, router_port: int | None = None,
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(port), str(rate), str(n), "1" if router_port else "0",
          "1" if express else "0"],
-        cwd=ROOT,
+        cwd=PROJECT_ROOT,
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        env={**os.environ, "PYTHONPATH": str(PROJECT_ROOT)},
     )
     if proc.stdout.readline().strip() != "ready":
         proc.kill()
@@ -74,8 +73,8 @@ def _start_router() -> tuple[subprocess.Popen, int]:
     port = free_tcp_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "scenarios.cli", "router", "--listen", f"tcp/127.0.0.1:{port}",
-         "--duration", "600"], cwd=ROOT, stdout=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
+         "--duration", "600"], cwd=PROJECT_ROOT, stdout=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(PROJECT_ROOT)},
     )
     if "listening" not in proc.stdout.readline():
         proc.kill()
@@ -219,5 +218,5 @@ def markdown(res: dict) -> str:
 def main(json_path: Path, quick: bool = False) -> dict:
     """Run, write JSON and a markdown table beside it, print the table."""
     res = run(quick)
-    write_results(json_path, res, markdown(res))
+    write_results(json_path, res, markdown(res), page=None if quick else "bench-bridge")
     return res

@@ -205,5 +205,5 @@ def markdown(res: dict) -> str:
 def main(json_path: Path, n: int, seed: int) -> dict:
     """Run, write JSON and a markdown table next to it, print the table."""
     res = run(n=n, seed=seed)
-    write_results(json_path, res, markdown(res))
+    write_results(json_path, res, markdown(res), page="bench-robot" if n >= 1000 else None)
     return res

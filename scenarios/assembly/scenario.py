@@ -30,7 +30,7 @@ from robot.assembly import TAKES, AssemblyCell, CellConfig, Job
 from robot.cell_link import CellLink
 from robot.cell_robot import CellRobot
 from robot.sim import SimConfig, SimWorld
-from scenarios.assembly_operator import DEVIATIONS, AssemblyOperator
+from scenarios.assembly.operator import DEVIATIONS, AssemblyOperator
 
 ARM_RADIUS_M = 0.065
 HAND_RADIUS_M = 0.05

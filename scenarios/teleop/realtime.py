@@ -25,9 +25,8 @@ import numpy as np
 from bridge.transport import TransportConfig, free_tcp_port
 from robot.node import ControllerNode, ControllerNodeConfig
 from robot.sim import SimWorld
-from scenarios import teleop_script as script
-
-ROOT = Path(__file__).resolve().parents[1]
+from scenarios.paths import PROJECT_ROOT
+from scenarios.teleop import script
 
 
 def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) -> subprocess.Popen:
@@ -36,7 +35,7 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
            "--source", "synthetic:teleop", "--start-s", f"{start_s}", "--frames", str(frames),
            "--posture-model", model, "--listen", f"tcp/127.0.0.1:{port}", "--cell", "teleop",
            "--wait-subscriber", "10"]
-    return subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+    return subprocess.Popen(cmd, cwd=PROJECT_ROOT, env={**os.environ, "PYTHONPATH": str(PROJECT_ROOT)},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -49,7 +48,7 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
         default_posture_model,
         posture_model_path,
     )
-    from scenarios.teleop import _stop_times
+    from scenarios.teleop.metrics import stop_times
 
     out_dir.mkdir(parents=True, exist_ok=True)
     default_posture_model()  # trained and cached once, before the clock starts
@@ -62,9 +61,9 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     # frames for the whole session: it is killed mid-stream at down0, as a crash would
     first = _spawn_perception(port, 0.0, duration_s, model)
     world = SimWorld()
-    from scenarios.teleop import TeleopRunConfig, _teleop_config
+    from scenarios.teleop.config import TeleopRunConfig, controller_teleop_config
 
-    cfg = ControllerNodeConfig(teleop=_teleop_config(run_cfg or TeleopRunConfig()))
+    cfg = ControllerNodeConfig(teleop=controller_teleop_config(run_cfg or TeleopRunConfig()))
     transport = TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="teleop")
     procs = [first]
     try:
@@ -92,9 +91,9 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
             p.wait(timeout=10)
         world.close()
     lat = np.array(node.latency_ns) / 1e6
-    T = np.array([r[0] for r in node.ticks_log]) / 1e9
-    DQ = np.array([r[1] for r in node.ticks_log])
-    engaged = np.array([r[4] for r in node.ticks_log])
+    T = np.array([r.t_ns for r in node.ticks_log]) / 1e9
+    DQ = np.array([r.dq for r in node.ticks_log])
+    engaged = np.array([r.engaged for r in node.ticks_log])
     t_start = T[0] if len(T) else 0.0
     restart = None
     if killed_at is not None:
@@ -112,7 +111,7 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
         "gesture_moves": [{"t_s": round(t / 1e9 - t_start, 3), "action": a, "reason": why,
                            "goal": None if p is None else [round(float(v), 3) for v in p]}
                           for t, a, why, p, _clamped, _ok in node.moves],
-        "superseded": node.superseded, "stop_time_ms": _stop_times(T, DQ, engaged),
+        "superseded": node.superseded, "stop_time_ms": stop_times(T, DQ, engaged),
         "perception_restart": restart,
         "status_log": [{"t_s": round(t / 1e9 - t_start, 3), "status": s, "engaged": e}
                        for t, s, e in node.status_log],
@@ -156,7 +155,7 @@ def _latency_plot(path: Path, lat: np.ndarray) -> None:
 
 def main_realtime(args) -> int:
     """`gesturearm teleop --realtime`: separate processes over Zenoh."""
-    from scenarios.teleop import TeleopRunConfig
+    from scenarios.teleop.config import TeleopRunConfig
 
     cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
     duration = float(args.duration) if args.duration else cfg.duration_s

@@ -1,0 +1,154 @@
+"""`eval perception|gestures|posture`, `train posture` and `export posture-data`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bridge.errors import GesturearmError
+from scenarios.cli.progress import progress
+
+
+def _eval_perception(args: argparse.Namespace) -> int:
+    from perception.eval.perception import EvalConfig, evaluate, markdown
+    from scenarios.report import write_results
+
+    cfg = EvalConfig.quick() if args.quick else EvalConfig()
+    if args.frames:
+        cfg.frames_per_run = args.frames
+    out_dir = Path(args.json).parent
+    res = evaluate(cfg, out_dir, progress=lambda m: print(m, file=sys.stderr))
+    write_results(Path(args.json), res, markdown(res), page=None if args.quick or args.frames else "eval-perception")
+    print(f"wrote {args.json}, {Path(args.json).with_suffix('.md')}"
+          + (f" and {res['examples_png']}" if "examples_png" in res else ""))
+    return 0
+
+
+def _eval_gestures(args: argparse.Namespace) -> int:
+    if args.model:
+        if not args.data:
+            raise GesturearmError("eval gestures --model needs --data DIR (a labelled folder)")
+        from scenarios.cli.gestures import eval_gestures_folder
+
+        return eval_gestures_folder(args)
+    from perception.eval.gestures import evaluate, markdown
+    from scenarios.paths import SHARED_DATA
+    from scenarios.report import write_results
+
+    root = Path(args.data) if args.data else SHARED_DATA
+    res = evaluate(root, args.quick)
+    write_results(Path(args.json), res, markdown(res), page=None if args.quick or args.data else "eval-gestures")
+    print(f"wrote {args.json} and {Path(args.json).with_suffix('.md')}")
+    return 0
+
+
+def _train_posture(args: argparse.Namespace) -> int:
+    from perception.posture.classifier import PostureClassifier
+    from perception.posture.folders import load_posture_folder
+
+    crops, labels, skipped = load_posture_folder(Path(args.data))
+    for msg in skipped:
+        print(f"skipped {msg}", file=sys.stderr)
+    clf = PostureClassifier(args.method, C=args.C, vocabulary_size=args.words)
+    clf.fit(crops, labels, progress=lambda it: progress(it, "features"))
+    clf.meta.update(data=str(args.data), skipped=len(skipped))
+    saved = clf.save(Path(args.out))
+    print(json.dumps({"model": str(saved), "description": str(saved.with_suffix(".json")),
+                      "method": args.method, **clf.meta}))
+    return 0
+
+
+def _eval_posture(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from perception.posture.classifier import CLASSES, PostureClassifier
+    from perception.posture.folders import load_posture_folder
+
+    clf = PostureClassifier.load(Path(args.model))
+    crops, labels, skipped = load_posture_folder(Path(args.data))
+    pred = np.array(clf.predict_many(crops))
+    y = np.array(labels)
+    res = {"accuracy": round(float((pred == y).mean()), 4),
+           "per_class": {c: (round(float((pred[y == c] == c).mean()), 4) if np.any(y == c) else None)
+                         for c in CLASSES},
+           "n": {c: int((y == c).sum()) for c in CLASSES}, "skipped_files": len(skipped),
+           "model": str(args.model), "method": clf.method}
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(res, indent=2))
+    print(json.dumps(res))
+    return 0
+
+
+def _export_posture(args: argparse.Namespace) -> int:
+    from perception.posture.folders import write_posture_folder
+    from perception.training.crops import tracked_crops
+
+    ops = list(range(args.first_operator, args.first_operator + args.operators))
+    samples = progress(tracked_crops(ops, args.frames, args.resolution, seed=args.seed), "crops")
+    counts = write_posture_folder(Path(args.out), samples, args.kind)
+    print(json.dumps({"out": args.out, "written": counts, "operators": ops}))
+    return 0
+
+
+def add_eval_train_commands(eval_sub, train_sub) -> None:
+    """`eval perception|gestures|posture` and `train posture`."""
+    e = eval_sub.add_parser("perception", help="tracking and posture on held-out synthetic operators",
+                            description="Runs (resolution x noise 0/5/10 mm) of random front-view "
+                            "scenes with operators never used for training: detection rate, centre "
+                            "and orientation error, palm/fist accuracy of the seed's SIFT-BoW-SVM "
+                            "and ours, ms per frame. Writes JSON, a markdown table and a PNG.")
+    e.add_argument("--json", required=True, help="output JSON (a .md and a PNG are written beside)")
+    e.add_argument("--quick", action="store_true", help="a small smoke run")
+    e.add_argument("--frames", type=int, default=0, help="frames per run (default: 400)")
+    e.set_defaults(func=_eval_perception)
+
+    e = eval_sub.add_parser("gestures", help="five-state classifier, real Kinect data, assembly gestures",
+                            description="The arm-gesture seed's five-state MLP with and without "
+                            "its RBF feedback on operators never seen (per-class TP/FP, Table II "
+                            "layout), segment classification of the real MSRC-12 and "
+                            "UTKinect skeletons with persons held out, and the assembly "
+                            "gestures from rendered top-view depth (offline confusion; online "
+                            "steps of whole task streams).")
+    e.add_argument("--json", required=True)
+    e.add_argument("--quick", action="store_true")
+    e.add_argument("--data", default=None, help="with --model: a labelled folder; else the folder "
+                   "with msrc12/ and utkinect/ (default: ../shared/data next to the project)")
+    e.add_argument("--model", default=None, help="a model from `train gestures`: evaluate it on --data")
+    e.set_defaults(func=_eval_gestures)
+
+    e = eval_sub.add_parser("posture", help="accuracy of a posture model on a folder",
+                            description="DIR holds palm/ and fist/ subfolders of images.")
+    e.add_argument("--model", required=True)
+    e.add_argument("--data", required=True)
+    e.add_argument("--json", required=True)
+    e.set_defaults(func=_eval_posture)
+
+    t = train_sub.add_parser("posture", help="train palm/fist on a folder of images",
+                             description="DIR holds palm/ and fist/ subfolders of image files "
+                             "(PNG/JPEG, 8- or 16-bit; greyscale or depth crops of any size). "
+                             "The model is saved with its method, classes and format version.")
+    t.add_argument("--data", required=True)
+    t.add_argument("--out", required=True)
+    t.add_argument("--method", default="shape_svm", choices=["shape_svm", "sift_bow_svm"])
+    t.add_argument("--C", type=float, default=1000.0, help="SVM C (default: 1000, as the seed)")
+    t.add_argument("--words", type=int, default=50, help="SIFT vocabulary size")
+    t.set_defaults(func=_train_posture)
+
+
+def add_export_command(sub: argparse._SubParsersAction) -> None:
+    """`gesturearm export posture-data`."""
+    x = sub.add_parser("export", help="write synthetic datasets in the folder formats")
+    xs = x.add_subparsers(dest="what", metavar="WHAT", required=True)
+    p = xs.add_parser("posture-data", help="tracked synthetic hand crops as palm/ fist/ PNGs",
+                      description="Renders random operators, tracks their hands and writes the "
+                      "crops the tracker produced (16-bit PNG: depth in mm, or amplitude).")
+    p.add_argument("--out", required=True)
+    p.add_argument("--operators", type=int, default=6)
+    p.add_argument("--first-operator", type=int, default=0)
+    p.add_argument("--frames", type=int, default=30, help="frames per operator")
+    p.add_argument("--resolution", default="224x171", choices=["224x171", "320x240", "640x480"])
+    p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_export_posture)
