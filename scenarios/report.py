@@ -31,9 +31,11 @@ def write_results(json_path: Path, results: dict, table_md: str, page: str | Non
     return write_results_page(page, table_md, command) if page else None
 
 
-def write_results_page(page: str, table_md: str, command: str, results_dir: Path | None = None) -> Path | None:
+def write_results_page(page: str, table_md: str, command: str,
+                       results_dir: Path | None = None) -> Path | None:
     """`results_dir/<page>.md` (default `docs/results`, `$GESTUREARM_RESULTS_DIR` if set): the
-    table under a heading that says which command, commit and machine gave it."""
+    table under a heading that says which command, commit and machine gave it.
+    """
     folder = Path(os.environ.get("GESTUREARM_RESULTS_DIR", results_dir or RESULTS_DIR))
     if not folder.parent.is_dir():
         return None
@@ -51,10 +53,13 @@ def write_results_page(page: str, table_md: str, command: str, results_dir: Path
 
 def _commit() -> str:
     try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT, capture_output=True,
-                             text=True, timeout=10)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJECT_ROOT,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT, check=False,
+                             capture_output=True, text=True, timeout=10)
+        # uncommitted changes to what runs (code, dependencies, shipped models), not to prose
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "*.py",
+                                "pyproject.toml", "constraints.txt", "perception/models", "urdf"],
+                               cwd=PROJECT_ROOT, check=False, capture_output=True, text=True,
+                               timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown (no git)"
     return (out.stdout.strip() or "unknown") + (" with uncommitted changes" if dirty else "")
