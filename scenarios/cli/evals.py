@@ -11,16 +11,41 @@ from bridge.errors import GesturearmError
 from scenarios.cli.progress import progress
 
 
+def _eval_real(args: argparse.Namespace) -> int:
+    from perception.eval.real import draw_misses, evaluate_real, markdown, public
+    from perception.pipeline import Perception
+    from perception.training.defaults import (
+        default_candidate_model,
+        default_centre_model,
+        default_posture_model,
+    )
+    from scenarios.report import write_results
+
+    per = Perception(default_posture_model(), centre=default_centre_model(), ranker=default_candidate_model())
+    out = Path(args.json)
+    runs = [evaluate_real(Path(root), per, lambda it: progress(it, "recordings", " rec"))
+            for root in args.real]
+    png = [draw_misses(r, out.with_name(f"{out.stem}_real{i}.png")) for i, r in enumerate(runs)]
+    res = {"real": [public(r) | {"png": str(p) if p else None} for r, p in zip(runs, png)], "runs": []}
+    write_results(out, res, "\n".join(markdown(r) for r in runs), page="eval-perception-real")
+    print(f"wrote {out}, {out.with_suffix('.md')} and the PNGs of misses: {[str(p) for p in png if p]}")
+    return 0
+
+
 def _eval_perception(args: argparse.Namespace) -> int:
     from perception.eval.perception import EvalConfig, evaluate, markdown
     from scenarios.report import write_results
+
+    if args.real:
+        return _eval_real(args)
 
     cfg = EvalConfig.quick() if args.quick else EvalConfig()
     if args.frames:
         cfg.frames_per_run = args.frames
     out_dir = Path(args.json).parent
     res = evaluate(cfg, out_dir, progress=lambda m: print(m, file=sys.stderr))
-    write_results(Path(args.json), res, markdown(res), page=None if args.quick or args.frames else "eval-perception")
+    page = None if args.quick or args.frames else "eval-perception"
+    write_results(Path(args.json), res, markdown(res), page=page)
     print(f"wrote {args.json}, {Path(args.json).with_suffix('.md')}"
           + (f" and {res['examples_png']}" if "examples_png" in res else ""))
     return 0
@@ -39,7 +64,8 @@ def _eval_gestures(args: argparse.Namespace) -> int:
 
     root = Path(args.data) if args.data else SHARED_DATA
     res = evaluate(root, args.quick)
-    write_results(Path(args.json), res, markdown(res), page=None if args.quick or args.data else "eval-gestures")
+    page = None if args.quick or args.data else "eval-gestures"
+    write_results(Path(args.json), res, markdown(res), page=page)
     print(f"wrote {args.json} and {Path(args.json).with_suffix('.md')}")
     return 0
 
@@ -102,6 +128,10 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
     e.add_argument("--json", required=True, help="output JSON (a .md and a PNG are written beside)")
     e.add_argument("--quick", action="store_true", help="a small smoke run")
     e.add_argument("--frames", type=int, default=0, help="frames per run (default: 400)")
+    e.add_argument("--real", action="append", default=[], metavar="DIR",
+                   help="instead, real recordings with hand truth (NAME.npz + NAME.hands.json, as "
+                        "`gesturearm import utdmhad` writes them): detection within 10 / 5 cm of the raised "
+                        "or held-out hands, false hands per frame, centre error, time; repeatable")
     e.set_defaults(func=_eval_perception)
 
     e = eval_sub.add_parser("gestures", help="five-state classifier, real Kinect data, assembly gestures",
