@@ -24,6 +24,7 @@ import numpy as np
 
 from perception.errors import PerceptionError
 from perception.sources.frame import DepthFrame, Intrinsics
+from perception.sources.npz_frames import NpzFrames
 
 # the SR305 recordings in ../shared/data/sr305 (their README): unit 1/8000 m, f = 476.007 px
 SR305_CAMERA = {"fx": 476.007, "fy": 476.007, "cx": 313.683, "cy": 242.755,
@@ -88,11 +89,19 @@ class RecordedSource:
     def _open_npz(self, camera: dict | None) -> None:
         try:
             data = np.load(self.path)
-            depth = data["depth"]
-        except (OSError, ValueError, KeyError) as exc:
+            names = set(data.files)
+        except (OSError, ValueError) as exc:
             raise PerceptionError(f"{self.path}: not an .npz with a 'depth' array: {exc}") from exc
-        if depth.ndim != 3:
+        if "depth" not in names:
+            raise PerceptionError(f"{self.path}: not an .npz with a 'depth' array (it has {sorted(names)})")
+        depth = NpzFrames(self.path, "depth")  # frames streamed once each, not reloaded per frame
+        if len(depth.shape) != 3:
             raise PerceptionError(f"{self.path}: 'depth' must be (frames, h, w), got {depth.shape}")
+        self._amplitude = NpzFrames(self.path, "amplitude") if "amplitude" in names else None
+        if self._amplitude is not None and self._amplitude.shape != depth.shape:
+            raise PerceptionError(f"{self.path}: 'amplitude' {self._amplitude.shape} differs from 'depth' "
+                                  f"{depth.shape}")
+        self._stamps = data["stamps_ns"] if "stamps_ns" in names else None
         cam = dict(camera or {})
         for k in ("fx", "fy", "cx", "cy", "depth_unit_m", "fps"):
             if k in data and k not in cam:
@@ -102,7 +111,7 @@ class RecordedSource:
         if missing:
             raise PerceptionError(f"{self.path}: intrinsics {', '.join(missing)} not in the file")
         self.camera = cam
-        self._npz = data
+        self._npz = depth
         self.files = list(range(depth.shape[0]))
         self.shape = depth.shape[1:]
         self.T, self.frame_id = _pose({k: data[k] for k in ("T_world_camera",) if k in data} | cam,
@@ -131,12 +140,15 @@ class RecordedSource:
         unit = float(self.camera["depth_unit_m"])
         k = self.intrinsics
         period_ns = round(1e9 / self.fps)
+        if self._npz is not None:
+            depths = iter(self._npz)
+            amps = iter(self._amplitude) if self._amplitude is not None else None
         for i, f in enumerate(self.files):
             try:
                 if self._npz is not None:
-                    raw = self._npz["depth"][f]
-                    amp = self._npz["amplitude"][f] if "amplitude" in self._npz else None
-                    stamp = int(self._npz["stamps_ns"][f]) if "stamps_ns" in self._npz else i * period_ns
+                    raw = next(depths)
+                    amp = next(amps) if amps is not None else None
+                    stamp = int(self._stamps[f]) if self._stamps is not None else i * period_ns
                     name = f"{self.path}[{f}]"
                 else:
                     raw, amp, stamp, name = self._load_png(f), None, i * period_ns, str(f)
