@@ -15,12 +15,13 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 os.environ.setdefault("GESTUREARM_CACHE", str(ROOT / ".pytest_cache" / "gesturearm"))
 
 
-# seconds each group took in `pytest -n 2 --dist loadgroup --durations=0` (2 cores, fresh
-# clone of 95df58a, the shared-data tests from session 9); groups not named here are short
-LONG_GROUPS = {"test_assembly_scenario": 125, "test_gestures": 110, "test_teleop_e2e": 100,
-               "test_assembly_policies": 93, "test_gesture_folder": 44, "test_posture": 40,
-               "test_centre_model": 37,
-               "stress-1234": 39, "stress-1235": 39, "stress-1236": 39, "stress-1237": 39}
+# seconds each group took in `pytest -n 2 --dist loadgroup --durations=25` (2 cores, the
+# tree of 7fc95f5 with the shared data beside it); groups not named here are short
+LONG_GROUPS = {"test_centre": 80, "test_assembly_scenario": 75, "test_assembly_policies": 70,
+               "test_classifier": 65, "test_teleop_e2e": 55, "test_five_state": 55, "test_pipeline": 45,
+               "test_arm_tracker": 45, "test_folder": 30, "test_recogniser": 30, "test_real": 25,
+               "test_candidates": 20, "test_utdmhad": 15,
+               "stress-1234": 23, "stress-1235": 17, "stress-1236": 17, "stress-1237": 17}
 
 
 def _group(item) -> str:
