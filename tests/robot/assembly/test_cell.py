@@ -2,7 +2,7 @@
 
 The cell is fed bridge messages as they would arrive from the top-view
 perception; the expected decisions follow from the task (which step takes
-which part) and the timing rules in robot/assembly.py, not from recorded runs.
+which part) and the timing rules in robot/assembly/, not from recorded runs.
 """
 
 from __future__ import annotations
@@ -14,19 +14,7 @@ import pytest
 
 from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState
 from robot.assembly import TAKES, AssemblyCell, CellConfig, Job
-
-
-def _hand(t):
-    return HandState(int(t * 1e9), 1, "right", True, (0.9, 0.3, 0.35))
-
-
-def _step(cell, t, k, gesture="none", conf=1.0, progress=0.0, event=""):
-    cell.on_hand(_hand(t), t)
-    cell.on_step(AssemblyStep(int(t * 1e9), 1, gesture, k, conf, progress, event), t)
-
-
-def _deliver(cell, job, t, fetch_s=7.0):
-    cell.job_done(job, t, fetch_s)
+from tests.robot.assembly.feed import deliver, hand, step
 
 
 def test_takes_match_the_task():
@@ -36,22 +24,22 @@ def test_takes_match_the_task():
 
 def test_reactive_fetches_only_the_part_asked_for():
     cell = AssemblyCell(CellConfig(policy="reactive"))
-    _step(cell, 0.0, 0)
+    step(cell, 0.0, 0)
     job = cell.decide(0.0, robot_busy=False)
     assert job == Job("c1", "right", 0, 0)  # the operator waits for c1 from the start
-    _deliver(cell, job, 7.0)
-    _step(cell, 7.5, 0, "G1", progress=0.5)
+    deliver(cell, job, 7.0)
+    step(cell, 7.5, 0, "G1", progress=0.5)
     assert cell.decide(7.5, robot_busy=False) is None  # c2 is not asked for yet
-    _step(cell, 9.0, 1)  # G1 done: the operator now needs c2
+    step(cell, 9.0, 1)  # G1 done: the operator now needs c2
     assert cell.decide(9.0, robot_busy=False) == Job("c2", "left", 1, 0)
 
 
 def test_anticipative_fetches_the_next_part_while_the_operator_works():
     cell = AssemblyCell(CellConfig(policy="anticipative"))
-    _step(cell, 0.0, 0)
+    step(cell, 0.0, 0)
     job = cell.decide(0.0, robot_busy=False)
-    _deliver(cell, job, 7.0)
-    _step(cell, 7.5, 0, "G1", progress=0.3)
+    deliver(cell, job, 7.0)
+    step(cell, 7.5, 0, "G1", progress=0.3)
     # c2 is needed in about one step (2.5 s), less than a fetch: start now
     assert cell.decide(7.5, robot_busy=False) == Job("c2", "left", 1, 0)
 
@@ -61,22 +49,22 @@ def test_anticipative_is_just_in_time_for_a_slow_operator():
                                    start="latest"))
     t = 0.0
     for k in range(4):  # every step takes this operator 6 s; parts are there in time
-        _step(cell, t, k, ASSEMBLY_TASK[k])
+        step(cell, t, k, ASSEMBLY_TASK[k])
         if k in TAKES:
             cell.placed[TAKES[k][1]] = Job(*TAKES[k], k, 0)
             cell.done_jobs.add((0, k))
         t += 6.0
-    _step(cell, t, 4)  # c3 (step 4) has not been fetched: needed now -> go
+    step(cell, t, 4)  # c3 (step 4) has not been fetched: needed now -> go
     cell.done_jobs.discard((0, 4))
     cell.placed["right"] = None
     job = cell.decide(t, robot_busy=False)
     assert job is not None and (job.step, job.cycle) == (4, 0)
-    _deliver(cell, job, t)  # there at once: the operator's step 4 takes its 6 s of work
+    deliver(cell, job, t)  # there at once: the operator's step 4 takes its 6 s of work
     # the operator goes on at 6 s a step: 5 at t+6, 6 at t+12, 7 at t+18, cycle 1 at t+24
     starts = []
     for s in np.arange(t + 6.0, t + 24.0, 0.5):
         k = 5 + int((s - t - 6.0) // 6.0)
-        _step(cell, s, k, ASSEMBLY_TASK[k], progress=((s - t) % 6.0) / 6.0)  # at work
+        step(cell, s, k, ASSEMBLY_TASK[k], progress=((s - t) % 6.0) / 6.0)  # at work
         if cell.decide(s, robot_busy=False) is not None:
             starts.append(s)
     assert starts, "c1 of the next cycle was never fetched"
@@ -88,8 +76,8 @@ def test_anticipative_is_just_in_time_for_a_slow_operator():
 
 def test_low_confidence_step_is_not_acted_on():
     cell = AssemblyCell()
-    _step(cell, 0.0, 0)
-    _step(cell, 1.0, 1, "G1", conf=0.2)
+    step(cell, 0.0, 0)
+    step(cell, 1.0, 1, "G1", conf=0.2)
     assert cell.step == 0 and cell.log.counts["low_confidence"] == 1
 
 
@@ -97,8 +85,8 @@ def test_low_confidence_step_is_not_acted_on():
 def test_out_of_order_and_repeated_steps_keep_the_plan(event):
     cell = AssemblyCell()
     for k in range(3):
-        _step(cell, k * 0.3, k)
-    _step(cell, 1.0, 2, "G5", event=event)
+        step(cell, k * 0.3, k)
+    step(cell, 1.0, 2, "G5", event=event)
     assert cell.step == 2 and cell.log.counts[event] == 1
     assert cell.decide(1.0, robot_busy=False).step == 4  # still the next take of the task
 
@@ -106,35 +94,35 @@ def test_out_of_order_and_repeated_steps_keep_the_plan(event):
 def test_skipped_step_moves_the_plan_on():
     cell = AssemblyCell()
     for k in range(3):
-        _step(cell, float(k), k)
-    _step(cell, 3.0, 4, "G4", event="skipped")
+        step(cell, float(k), k)
+    step(cell, 3.0, 4, "G4", event="skipped")
     assert cell.step == 4 and cell.log.counts["skipped"] == 1
 
 
 def test_operator_away_stops_new_fetches_until_back():
     cell = AssemblyCell(CellConfig(away_s=1.5))
-    _step(cell, 0.0, 0)
+    step(cell, 0.0, 0)
     assert cell.decide(3.0, robot_busy=False) is None  # no hand for 3 s
     assert cell.log.counts["operator_away"] == 1 and cell.state == "paused"
-    cell.on_hand(_hand(3.2), 3.2)
+    cell.on_hand(hand(3.2), 3.2)
     assert cell.decide(3.2, robot_busy=False) is not None
 
 
 def test_operator_pause_is_logged_once():
     cell = AssemblyCell(CellConfig(pause_s=6.0))
-    _step(cell, 0.0, 2)
+    step(cell, 0.0, 2)
     for t in np.arange(0.0, 12.0, 0.1):
-        cell.on_hand(_hand(t), t)
+        cell.on_hand(hand(t), t)
         cell.decide(t, robot_busy=True)
     assert cell.log.counts["operator_paused"] == 1
 
 
 def test_a_lost_part_is_fetched_again():
     cell = AssemblyCell()
-    _step(cell, 0.0, 0)
+    step(cell, 0.0, 0)
     job = cell.decide(0.0, robot_busy=False)
     cell.job_failed(job, 4.0, "grip_lost")
-    cell.on_hand(_hand(4.0), 4.0)
+    cell.on_hand(hand(4.0), 4.0)
     assert cell.decide(4.0, robot_busy=False) == job
     assert cell.log.counts["grip_lost"] == 1
 
@@ -147,15 +135,15 @@ def test_policy_name_is_checked():
 def test_an_operator_standing_idle_gets_the_next_part_whatever_the_policy():
     """A recogniser that lost a step must not leave the operator waiting for ever."""
     cell = AssemblyCell(CellConfig(policy="reactive", wait_s=2.0))
-    _step(cell, 0.0, 0)
+    step(cell, 0.0, 0)
     job = cell.decide(0.0, robot_busy=False)
-    _deliver(cell, job, 5.0)
+    deliver(cell, job, 5.0)
     for k in range(1, 4):  # the recogniser runs one step ahead: it thinks G2 (c2) is done
-        _step(cell, 5.0 + k * 0.1, k)
+        step(cell, 5.0 + k * 0.1, k)
     cell.placed["left"] = None
     assert cell.decide(5.5, robot_busy=False) is None  # reactive: step 3 takes nothing
     for t in np.arange(5.5, 8.0, 0.1):
-        cell.on_hand(_hand(t), t)
+        cell.on_hand(hand(t), t)
     job = cell.decide(8.0, robot_busy=False)  # idle 2.7 s with the next take's slot empty
     assert job is not None and job.step == 4
 
@@ -185,10 +173,10 @@ def test_every_transition_and_event_is_published_over_zenoh():
         pub.wait_for_subscriber(pub.keys.cell_state, 10.0)
         cell = AssemblyCell(CellConfig(policy="reactive"))
         cell.publish = lambda m: pub.publish(pub.keys.cell_state, m)
-        _step(cell, 0.0, 0)
+        step(cell, 0.0, 0)
         job = cell.decide(0.0, robot_busy=False)  # idle -> fetching
-        _deliver(cell, job, 7.0)  # fetching -> idle
-        _step(cell, 8.0, 3, "G4", event="out_of_order")  # an unusual event
+        deliver(cell, job, 7.0)  # fetching -> idle
+        step(cell, 8.0, 3, "G4", event="out_of_order")  # an unusual event
         for _ in range(200):  # bounded: at most 2 s
             if len(got) >= len(cell.log.transitions) + len(cell.log.events):
                 break
@@ -206,7 +194,7 @@ def test_anticipative_fetches_as_soon_as_the_arm_is_free_by_default():
     for start in ("asap", "latest"):
         cell = AssemblyCell(CellConfig(policy="anticipative", step_s=20.0, start=start))
         cell.done_jobs |= {(0, 0), (0, 1)}  # c1 and c2 delivered and taken
-        _step(cell, 0.0, 2)  # joining; c3 (step 4) is needed in about 40 s
+        step(cell, 0.0, 2)  # joining; c3 (step 4) is needed in about 40 s
         decided[start] = cell.decide(0.0, robot_busy=False)
     assert decided["asap"] == Job("c3", "right", 4, 0)
     assert decided["latest"] is None  # just in time is much later
@@ -239,9 +227,9 @@ def test_the_cell_consumes_steps_and_hands_from_zenoh_as_it_would_directly():
     def decisions(cell, feed):
         out = []
         busy_until = -1.0
-        for hands, step in frames:
-            feed(hands, step)
-            t = step.stamp_ns * 1e-9
+        for hands, msg in frames:
+            feed(hands, msg)
+            t = msg.stamp_ns * 1e-9
             job = cell.decide(t, robot_busy=t < busy_until)
             if job is not None:
                 out.append((round(t, 3), job))

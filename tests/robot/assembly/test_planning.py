@@ -1,30 +1,18 @@
-"""The assembly state machine: policies and the reaction to every unusual event.
+"""The assembly state machine's plan: which part first, and when a tray is open.
 
 The cell is fed bridge messages as they would arrive from the top-view
 perception; the expected decisions follow from the task (which step takes
-which part) and the timing rules in robot/assembly.py, not from recorded runs.
+which part) and the timing rules in robot/assembly/, not from recorded runs.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from bridge.messages import ASSEMBLY_TASK, AssemblyStep, HandState
+from bridge.messages import ASSEMBLY_TASK
 from robot.assembly import AssemblyCell, CellConfig, Job
-from robot.assembly.planning import sweep_windows
-
-
-def _hand(t):
-    return HandState(int(t * 1e9), 1, "right", True, (0.9, 0.3, 0.35))
-
-
-def _step(cell, t, k, gesture="none", conf=1.0, progress=0.0, event=""):
-    cell.on_hand(_hand(t), t)
-    cell.on_step(AssemblyStep(int(t * 1e9), 1, gesture, k, conf, progress, event), t)
-
-
-def _deliver(cell, job, t, fetch_s=7.0):
-    cell.job_done(job, t, fetch_s)
+from robot.assembly.planning import open_at, sweep_windows
+from tests.robot.assembly.feed import hand, step
 
 
 def _cell_after_c3_placed(step_s, sweeps=None):
@@ -34,7 +22,7 @@ def _cell_after_c3_placed(step_s, sweeps=None):
     cell = AssemblyCell(CellConfig(policy="anticipative", step_s=step_s, fetch_s=5.0,
                                    margin_s=1.0, sweeps=sweeps or {}))
     for k in range(4):  # this operator's steps take step_s each
-        _step(cell, k * step_s, k, ASSEMBLY_TASK[k])
+        step(cell, k * step_s, k, ASSEMBLY_TASK[k])
     cell.stage(Job("c3", "right", 4, 0), 3 * step_s)
     for k in (0, 1):
         cell.done_jobs.add((0, k))
@@ -72,10 +60,10 @@ def test_the_part_whose_slot_frees_first_is_picked_ahead_while_both_slots_are_fu
     step_s = 2.0
     cell = AssemblyCell(CellConfig(policy="anticipative", step_s=step_s, fetch_s=5.0,
                                    margin_s=1.0, sweeps={}))
-    _step(cell, 0.0, 0, "G1")
+    step(cell, 0.0, 0, "G1")
     for job in (Job("c1", "right", 0, 0), Job("c2", "left", 1, 0), Job("c3", "right", 4, 0)):
         cell.stage(job, 0.0)
-    _step(cell, step_s, 1, "G2")  # c1 taken; the operator reaches for c2 now
+    step(cell, step_s, 1, "G2")  # c1 taken; the operator reaches for c2 now
     assert cell.placed == {"right": Job("c3", "right", 4, 0), "left": Job("c2", "left", 1, 0)}
     assert cell.decide(step_s + 0.1, robot_busy=False) == Job("c2", "left", 1, 1)
 
@@ -84,7 +72,7 @@ def test_staged_parts_are_not_fetched_again():
     cell = AssemblyCell(CellConfig(policy="anticipative"))
     cell.stage(Job("c1", "right", 0, 0), 0.0)
     cell.stage(Job("c2", "left", 1, 0), 0.0)
-    _step(cell, 0.0, 0)
+    step(cell, 0.0, 0)
     job = cell.decide(0.0, robot_busy=False)
     assert job is None or (job.step, job.cycle) not in ((0, 0), (1, 0))
 
@@ -96,10 +84,10 @@ def test_an_operator_waiting_at_empty_trays_gets_a_part_when_the_recogniser_is_l
         cell = AssemblyCell(CellConfig(policy=policy))
         cell.tray_sensor = lambda slot: False
         cell.done_jobs |= {(0, 0), (0, 1), (0, 4)}  # every part of cycle 0 fetched
-        _step(cell, 0.0, 4)  # the recogniser thinks c3's take is next
+        step(cell, 0.0, 4)  # the recogniser thinks c3's take is next
         job = None
         for t in np.arange(0.0, 4.0, 0.1):  # the operator stands still
-            cell.on_hand(_hand(t), t)
+            cell.on_hand(hand(t), t)
             job = job or cell.decide(t, robot_busy=False)
         assert job == Job("c1", "right", 0, 1), policy
         # the reactive cell needs the fallback; the anticipative one fetches it anyway
@@ -112,11 +100,11 @@ def test_lost_recogniser_with_every_planned_part_fetched_still_gets_the_operator
     cell = AssemblyCell(CellConfig(policy="reactive"))
     cell.tray_sensor = lambda slot: False
     cell.done_jobs |= {(0, 1), (0, 4), (1, 0)}
-    _step(cell, 0.0, 0)
-    _step(cell, 0.5, 1)  # the recogniser at cycle 0, step 1
+    step(cell, 0.0, 0)
+    step(cell, 0.5, 1)  # the recogniser at cycle 0, step 1
     job = None
     for t in np.arange(0.5, 4.0, 0.1):
-        cell.on_hand(_hand(t), t)
+        cell.on_hand(hand(t), t)
         job = job or cell.decide(t, robot_busy=False)
     assert job == Job("c2", "left", 1, 1)
 
@@ -126,17 +114,17 @@ def test_the_tray_a_gesture_sweeps_past_is_closed_from_the_step_before_to_its_en
     last screw (G4) is under way until the operator has put the hose in the box (G5)."""
     cell = AssemblyCell(CellConfig(policy="anticipative"))
     for k in range(6):
-        _step(cell, k, k, ASSEMBLY_TASK[k])
+        step(cell, k, k, ASSEMBLY_TASK[k])
     assert ASSEMBLY_TASK[6:] == ("G4", "G5")
-    _step(cell, 6.0, 6)  # G4 expected, not begun
+    step(cell, 6.0, 6)  # G4 expected, not begun
     assert cell.slot_open("left") and cell.slot_open("right")
-    _step(cell, 6.5, 6, "G4", progress=0.4)  # the screw under way: G5 comes next
+    step(cell, 6.5, 6, "G4", progress=0.4)  # the screw under way: G5 comes next
     assert not cell.slot_open("left") and cell.slot_open("right")
-    _step(cell, 7.5, 7)  # G4 done, G5 expected
+    step(cell, 7.5, 7)  # G4 done, G5 expected
     assert not cell.slot_open("left")
-    _step(cell, 8.5, 7, "G5", progress=0.5)
+    step(cell, 8.5, 7, "G5", progress=0.5)
     assert not cell.slot_open("left")
-    _step(cell, 9.5, 0)  # G5 done: the next cycle's first step
+    step(cell, 9.5, 0)  # G5 done: the next cycle's first step
     assert cell.slot_open("left")
     assert cell.log.counts["sweep_closed"] == 1
 
@@ -144,15 +132,15 @@ def test_the_tray_a_gesture_sweeps_past_is_closed_from_the_step_before_to_its_en
 def test_a_sweep_that_is_never_seen_to_end_closes_the_tray_only_for_a_while():
     cell = AssemblyCell(CellConfig(policy="anticipative", sweep_max_s=4.0))
     for k in range(7):
-        _step(cell, k, k, ASSEMBLY_TASK[k])
+        step(cell, k, k, ASSEMBLY_TASK[k])
     assert not cell.slot_open("left")  # G4 under way since t = 6 s
-    _step(cell, 9.5, 6, "G4", progress=0.9)  # a long screw
+    step(cell, 9.5, 6, "G4", progress=0.9)  # a long screw
     assert not cell.slot_open("left")
-    _step(cell, 9.9, 7)  # G5 expected: its own time limit starts
+    step(cell, 9.9, 7)  # G5 expected: its own time limit starts
     assert not cell.slot_open("left")
-    _step(cell, 13.8, 7, "G5", progress=0.5)
+    step(cell, 13.8, 7, "G5", progress=0.5)
     assert not cell.slot_open("left")
-    _step(cell, 14.0, 7)  # the recogniser never saw G5 end: the tray opens 4 s on
+    step(cell, 14.0, 7)  # the recogniser never saw G5 end: the tray opens 4 s on
     assert cell.slot_open("left")
 
 
@@ -163,23 +151,39 @@ def test_a_take_closes_its_tray_while_the_hand_draws_back():
     cell = AssemblyCell(CellConfig(policy="anticipative", retract_s=1.5))
     cell.tray_sensor = on_tray.__getitem__
     for k in range(5):
-        _step(cell, k, k, ASSEMBLY_TASK[k])
+        step(cell, k, k, ASSEMBLY_TASK[k])
     cell.stage(Job("c3", "right", 4, 0), 3.0)
-    _step(cell, 4.3, 4, "G1", progress=0.5)
+    step(cell, 4.3, 4, "G1", progress=0.5)
     cell.decide(4.3, robot_busy=True)
     assert cell.slot_open("right")  # the part is still there: nobody goes down anyway
     on_tray["right"] = False  # the hand lifts it
     cell.decide(4.4, robot_busy=True)
     assert cell.placed["right"] is None and not cell.slot_open("right")
-    _step(cell, 5.0, 5)  # G1 recognised done: the hand is back
+    step(cell, 5.0, 5)  # G1 recognised done: the hand is back
     assert cell.slot_open("right")
     # the same take never recognised: the tray opens retract_s after the part went
     cell2 = AssemblyCell(CellConfig(policy="anticipative", retract_s=1.5))
     cell2.tray_sensor = on_tray.__getitem__
     cell2.stage(Job("c1", "right", 0, 0), 0.0)
-    _step(cell2, 0.0, 0)
+    step(cell2, 0.0, 0)
     cell2.decide(0.5, robot_busy=True)
-    _step(cell2, 1.9, 0, "G1", progress=0.9)
+    step(cell2, 1.9, 0, "G1", progress=0.9)
     assert not cell2.slot_open("right")
-    _step(cell2, 2.1, 0, "G1", progress=0.9)
+    step(cell2, 2.1, 0, "G1", progress=0.9)
     assert cell2.slot_open("right")
+
+
+def test_a_time_inside_a_closed_window_moves_to_its_end_and_chains_through_overlaps():
+    assert open_at(1.0, []) == 1.0
+    assert open_at(1.0, [(0.5, 2.0)]) == 2.0
+    assert open_at(1.0, [(2.5, 3.0), (0.5, 2.0), (1.8, 2.6)]) == 3.0
+    assert open_at(4.0, [(0.5, 2.0)]) == 4.0
+
+
+def test_a_swept_tray_is_closed_from_the_step_before_the_sweep_to_its_end():
+    cell = AssemblyCell(CellConfig(sweeps={"G5": ("left",)}))
+    steps = [(0, k, 2.0 * i) for i, k in enumerate(range(5, 8))]  # G4 at 0 s, G5 at 2 s, G1 at 4 s
+    assert [cell.task[k] for _, k, _ in steps] == ["G3", "G4", "G5"]
+    steps = [(0, k, 2.0 * i) for i, k in enumerate(range(6, 8))] + [(1, 0, 4.0)]
+    assert sweep_windows(cell, "left", steps) == [(0.0, 4.0)]
+    assert sweep_windows(cell, "right", steps) == []
