@@ -62,13 +62,10 @@ def run_recording(path: Path, perception) -> dict:
     truth = read_truth(truth_path(path))
     src = RecordedSource(path)
     perception.reset()
-    T_cw = None
     rows, ms, misses, falses = [], [], [], []
     for i, frame in enumerate(src):
         if i >= len(truth):
             break
-        if T_cw is None:
-            T_cw = np.linalg.inv(frame.T_world_camera) if frame.frame_id != "camera" else np.eye(4)
         t0 = time.perf_counter()
         res = perception.process(frame)
         ms.append((time.perf_counter() - t0) * 1e3)

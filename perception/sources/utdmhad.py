@@ -98,11 +98,11 @@ def fit_intrinsics(samples: list[tuple[np.ndarray, np.ndarray]], f_range=(270.0,
     D = np.stack([d for d, _ in samples]).astype(float) / 1000.0
     P = np.stack([j for _, j in samples])
     F = np.arange(len(P))[:, None]
-    X, Y, Z = P[..., 0], P[..., 1], P[..., 2]
+    Z = P[..., 2]
 
     def cost(f, cx, cy):
-        u = np.clip(np.rint(f * X / Z + cx).astype(int), 0, SIZE[1] - 1)
-        v = np.clip(np.rint(f * Y / Z + cy).astype(int), 0, SIZE[0] - 1)
+        u, v = _project({"fx": f, "fy": f, "cx": cx, "cy": cy}, P)
+        u, v = np.clip(u, 0, SIZE[1] - 1), np.clip(v, 0, SIZE[0] - 1)
         d = D[F, v, u]
         dz = np.where(d > 0, np.minimum(np.abs(d - (Z - 0.05)), 0.3), 0.3)
         return float(dt[F, v, u].mean() + 20 * dz.mean()), float(dt[F, v, u].mean()), d, Z
