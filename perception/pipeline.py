@@ -18,6 +18,7 @@ from bridge.messages import SIDES, HandState
 from perception.hands import Hand, HandTracker, TrackerConfig, apply_surface_bias
 from perception.hands.candidates import CandidateModel
 from perception.hands.centre import CentreModel
+from perception.hands.pixels import HandPixelModel
 from perception.posture.classifier import PostureClassifier
 from perception.posture.features import amplitude_pixel_features, hand_crop, pixel_features
 from perception.sources.frame import DepthFrame
@@ -46,13 +47,14 @@ class Perception:
     Without a centre model the hand's centre is its surface centroid pushed back by the
     constant rule (`tracker.apply_surface_bias`, by the reported posture). `ranker` (a
     `candidate_model.CandidateModel`) picks the tracker's hands among its candidates;
-    without one, `hand_search.choose`'s rules do.
+    without one, `hand_search.choose`'s rules do. `pixels` (a `HandPixelModel`) vetoes
+    candidates whose pixels it does not take for hand (a foot, a knee).
     """
 
     def __init__(self, posture: PostureClassifier | None = None,
                  config: TrackerConfig | None = None, centre: CentreModel | None = None,
-                 ranker: CandidateModel | None = None):
-        self.tracker = HandTracker(config, ranker)
+                 ranker: CandidateModel | None = None, pixels: HandPixelModel | None = None):
+        self.tracker = HandTracker(config, ranker, pixels)
         self.posture = posture
         self.centre = centre
         self.seq = 0

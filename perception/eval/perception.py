@@ -27,6 +27,7 @@ import numpy as np
 from perception.hands import apply_surface_bias
 from perception.hands.candidates import CandidateModel
 from perception.hands.centre import CentreModel
+from perception.hands.pixels import HandPixelModel
 from perception.pipeline import Perception
 from perception.posture.classifier import PostureClassifier
 from perception.posture.features import amplitude_features, hand_crop, shape_features
@@ -95,12 +96,13 @@ def _pct(values: list[float], qs=(50, 95)) -> dict[str, float | None]:
 
 def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
             classifiers: dict[str, PostureClassifier], centre_model: CentreModel | None = None,
-            examples: list | None = None, ranker: CandidateModel | None = None) -> dict:
+            examples: list | None = None, ranker: CandidateModel | None = None,
+            pixels: HandPixelModel | None = None) -> dict:
     """One (resolution, noise) run over fresh held-out operators. With a `ranker`, the same
     frames also go through the tracker's rules for the choice (`detection_rate_rules`).
     """
     rng = np.random.default_rng(cfg.seed * 7919 + int(noise_mm * 10) + len(resolution))
-    ours = Perception(classifiers["ours"], centre=centre_model, ranker=ranker)
+    ours = Perception(classifiers["ours"], centre=centre_model, ranker=ranker, pixels=pixels)
     # detection only: the centre places the hands, no posture is needed
     by_rules = Perception(centre=centre_model) if ranker is not None else None
     found_rules = 0
@@ -211,8 +213,11 @@ def run_one(resolution: str, noise_mm: float, cfg: EvalConfig,
     }
 
 
-def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> dict:
-    """All runs; returns the JSON-ready result."""
+def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print,
+             pixels: HandPixelModel | None = None) -> dict:
+    """All runs (with the hand-pixel forest `pixels` vetoing candidates, when given);
+    returns the JSON-ready result.
+    """
     t0 = time.time()
     classifiers, centre_model, ranker = train_models(cfg, progress)
     sift_ms = _classifier_ms(classifiers["sift_bow_svm"], cfg)
@@ -221,7 +226,8 @@ def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> di
     for res in cfg.resolutions:
         for mm in cfg.noises_mm:
             runs.append(run_one(res, mm, cfg, classifiers, centre_model,
-                                examples=None if len(examples) >= 6 else examples, ranker=ranker))
+                                examples=None if len(examples) >= 6 else examples, ranker=ranker,
+                                pixels=pixels))
             if progress:
                 r = runs[-1]
                 progress(f"{res} {mm:g} mm: detection {r['detection_rate']}, centre "
@@ -231,6 +237,7 @@ def evaluate(cfg: EvalConfig, out_dir: Path | None = None, progress=print) -> di
            "posture_ms_per_crop": {"sift_bow_svm": sift_ms, "ours": ours_ms},
            "posture_training": {k: v.meta for k, v in classifiers.items()},
            "centre_training": centre_model.meta, "ranker_training": ranker.meta,
+           "hand_pixels": None if pixels is None else pixels.meta,
            "wall_s": round(time.time() - t0, 1)}
     if out_dir is not None and examples:
         from perception.draw import example_grid

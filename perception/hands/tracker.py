@@ -37,6 +37,7 @@ from perception.hands.candidates import CandidateModel
 from perception.hands.candidates import features as candidate_features
 from perception.hands.choice import HAND_REACH_M, head_node, head_part
 from perception.hands.geodesic import BodyGraph, build_graph, local_maxima
+from perception.hands.pixels import HandPixelModel
 from perception.hands.search import BodyView, branch_hands, choose, near_hands
 from perception.hands.sides import assign_sides
 from perception.hands.types import Hand, TrackerConfig, TrackResult
@@ -48,10 +49,12 @@ from perception.sources.frame import DepthFrame
 class HandTracker:
     """Stateful tracker (remembers the previous hands for left/right association)."""
 
-    def __init__(self, config: TrackerConfig | None = None, ranker: CandidateModel | None = None):
+    def __init__(self, config: TrackerConfig | None = None, ranker: CandidateModel | None = None,
+                 pixels: HandPixelModel | None = None):
         ik.one_cv_thread()  # see there: OpenCV's thread pool is slower on these images
         self.config = config or TrackerConfig()
         self.ranker = ranker  # scores the hand candidates; None: `hand_search.choose`'s rules
+        self.pixels = pixels  # the hand-pixel forest that vetoes candidates; None: no veto
         self.background: np.ndarray | None = None
         self._prev: dict[str, np.ndarray] = {}
         self._rays_key = None
@@ -61,6 +64,7 @@ class HandTracker:
         self._lat = None
         self._candidates: tuple = ([], None, None, 0.0)
         self.noise_1m = 0.0  # the last frame's measured depth noise at 1 m [m]
+        self.last_body = None  # the last frame's (body graph, filtered depth, foreground mask)
 
     def candidate_rows(self) -> list[tuple[Hand, np.ndarray]]:
         """The last frame's hand candidates (before the choice, camera frame) with their
@@ -139,6 +143,7 @@ class HandTracker:
         up = frame.up_camera
         lateral_axis = self._lateral_axis(frame, up)
         view = self._body_view(frame, depth_s, fg, up, lateral_axis, ms, t1)
+        self.last_body = None if view is None else (view.graph, depth_s, fg)
         if view is None:
             return _empty(ms)
         t3 = time.perf_counter()
@@ -169,6 +174,8 @@ class HandTracker:
                                 cfg.near_margin_m, up, lateral_axis,
                                 view.top if with_floor else 1.75)
         candidates += on_leg_band  # weighed by a ranker; the rules take none of them
+        if self.pixels is not None and candidates:
+            candidates = self._pixel_veto(frame, candidates, depth_s, fg)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
         self._candidates = (candidates, view.head_p, up, view.top)
@@ -273,6 +280,18 @@ class HandTracker:
         ms["dijkstra_head"] = (time.perf_counter() - t2) * 1e3
         return BodyView(graph, stride, h_nodes, lat, body, lat_mid, top, cut_h, head_p,
                         d_head + offset, pred, np.ones(graph.n, bool))
+
+    def _pixel_veto(self, frame: DepthFrame, candidates: list[Hand], depth_s: np.ndarray,
+                    fg: np.ndarray) -> list[Hand]:
+        """The candidates the hand-pixel forest (`perception.hands.pixels`) takes for hands:
+        their pixels' mean probability at least `min_hand_pixel_p` (each gets `pixel_p`).
+        """
+        floor = self.config.min_hand_pixel_p
+        for h in candidates:
+            h.pixel_p = self.pixels.hand_probability(h, depth_s, fg, frame.intrinsics)
+            if h.pixel_p < floor:
+                self.debug.append(("pixels_not_hand", round(h.pixel_p, 3), h.p_camera.copy()))
+        return [h for h in candidates if h.pixel_p >= floor]
 
     @staticmethod
     def _noise_1m(graph: BodyGraph, raw: np.ndarray, median: np.ndarray) -> float:

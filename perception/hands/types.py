@@ -49,6 +49,9 @@ class TrackerConfig:
     # (P < 0.25 %). On 4800 probe frames (224x171 and 320x240, 5 and 10 mm, seeds 1-2), with
     # the legs' band weighed, no hand lost against the tracker before both (4270 of 4304),
     # false hands 471 -> 118; -5 and -4.5 lose none there either (README, perception)
+    min_hand_pixel_p: float = 0.3  # with a hand-pixel forest: candidates whose pixels it gives
+    # less on average are no hands (`perception.hands.pixels`; chosen on real subject 4 with
+    # the forest trained on subjects 1-3: 0.2-0.5 keep the same hands, docs/recordings.md)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -86,6 +89,7 @@ class Hand:
     terminal: bool = True  # False: the body goes on farther from the head (an elbow, a knuckle)
     tip_node: int = -1  # the graph node of `tip`
     leg_band: bool = False  # grown at a branch end on the legs' band (`hand_search.LEG_HALF_WIDTH`)
+    pixel_p: float = float("nan")  # the hand-pixel forest's mean probability over it (not run: NaN)
 
 
 @dataclass

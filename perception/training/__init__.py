@@ -1,5 +1,6 @@
 """Training: data sets made through the live pipeline on the synthetic operator
-(`crops`, `arm_gesture_data`, `assembly_data`), the default models (`defaults`: shipped,
+(`crops`, `arm_gesture_data`, `assembly_data`, and `hand_pixels` from real recordings
+too), the default models (`defaults`: shipped,
 cached, or trained on first use) and the numba warm-up (`warm_kernels`).
 """
 
@@ -11,10 +12,12 @@ from perception.training.defaults import (
     default_candidate_model,
     default_centre_model,
     default_five_state_model,
+    default_hand_pixel_model,
     default_posture_model,
     warm,
 )
 
 __all__ = ["DEFAULT_MODELS", "CropSample", "cache_dir", "default_assembly_model", "default_candidate_model",
-           "default_centre_model", "default_five_state_model", "default_posture_model", "tracked_crops",
+           "default_centre_model", "default_five_state_model", "default_hand_pixel_model",
+           "default_posture_model", "tracked_crops",
            "warm"]

@@ -69,6 +69,10 @@ def model_file(name: str) -> str:
         from perception.hands.candidates import CandidateModel
 
         return f"candidates_hgb_v{CandidateModel.FORMAT}_t{TRACKER_VERSION}_r{RENDER_VERSION}"
+    if name == "hand-pixels":
+        from perception.hands.pixels import HandPixelModel
+
+        return f"hand_pixels_et_v{HandPixelModel.FORMAT}_t{TRACKER_VERSION}"
     if name == "five-state":
         from perception.gestures.five_state import FiveStateClassifier
 
@@ -170,6 +174,29 @@ def default_candidate_model(operators: int = 48, frames: int = 16):
         return model
 
     return _load_or_train(path, CandidateModel, "hand-candidate", "synthetic frames", train)
+
+
+def default_hand_pixel_model(operators: int = 48, frames: int = 6):
+    """Load the cached or shipped hand-pixel forest (`perception.hands.pixels`), or train and
+    cache one on synthetic frames only (~4 min here: `operators` x `frames` frames x 3
+    resolutions x noise 0, 5, 10 mm). The shipped one was also trained on real recordings
+    (`gesturearm train hand-pixels --real DIR`, see its `.json`), which this code cannot
+    remake without them: it is not among `DEFAULT_MODELS` for `models --retrain`.
+    """
+    from perception.hands.pixels import HandPixelModel
+    from perception.synthetic.scene import RESOLUTIONS
+    from perception.training.hand_pixels import Rows, synthetic_rows, train_hand_pixels
+
+    def train():
+        model = HandPixelModel()
+        rows = synthetic_rows(operators, frames, RESOLUTIONS, model.offsets_, Rows())
+        model = train_hand_pixels(model, rows)
+        model.meta["source"] = (f"synthetic only, {operators} operators x {frames} frames x "
+                                f"{len(RESOLUTIONS)} resolutions x noise 0, 5, 10 mm")
+        return model
+
+    return _load_or_train(cache_dir() / model_file("hand-pixels"), HandPixelModel, "hand-pixel",
+                          "synthetic frames", train)
 
 
 def train_ranker(rows):
