@@ -10,7 +10,12 @@ frame, as a live stream. Per recording and pooled:
 - `false_hands_per_frame`: detected hands more than 20 cm from every true hand;
 - `centre_err_mm` {p50, p95}: from each counted true hand to the nearest detected hand,
   over those found within 10 cm (the truth's own error included);
-- `frames`, `hands` (counted true hands), `ms_per_frame` {p50, p99}.
+- `frames`, `hands` (counted true hands), `ms_per_frame` {p50, p99};
+- `truth_on_person`: the share of counted true hands that lie on the person's depth (a
+  reading within 10 cm of the truth's range within 4 px of where it projects): a skeleton's
+  hand joint off the person (Kinect v1's tracking fails on crossed arms and fast swings)
+  cannot be found by anything that looks at the depth; `detection_10cm_on_person` is the
+  detection over those alone, beside (not instead of) `detection_10cm`.
 
 Tables by action and subject (from names like `a03_s1_t1`), the worst recordings, and a
 PNG of missed hands and false hands drawn on the depth.
@@ -30,6 +35,7 @@ from perception.sources.recorded import RecordedSource
 from perception.sources.truth import SIDES, read_truth, truth_path
 
 FOUND_M, CLOSE_M, FALSE_M, FORWARD_M = 0.10, 0.05, 0.20, 0.25
+ON_PERSON_M, ON_PERSON_PX = 0.10, 4
 NAME = re.compile(r"a(\d+)_s(\d+)_t(\d+)")
 
 
@@ -57,12 +63,26 @@ def counted(hand: np.ndarray, spine: np.ndarray) -> np.ndarray:
     return known & (no_spine | raised | forward)
 
 
+def on_person(depth: np.ndarray, intrinsics, p: np.ndarray) -> bool:
+    """Whether a true hand `p` (camera frame) lies on the depth image: a reading within
+    `ON_PERSON_M` of its range within `ON_PERSON_PX` of its projection.
+    """
+    u, v = intrinsics.project(p)
+    if not (np.isfinite(u) and np.isfinite(v)):
+        return False
+    h, w = depth.shape
+    r, c = int(round(v)), int(round(u))
+    win = depth[max(r - ON_PERSON_PX, 0):max(min(r + ON_PERSON_PX + 1, h), 0),
+                max(c - ON_PERSON_PX, 0):max(min(c + ON_PERSON_PX + 1, w), 0)]
+    return bool(np.any(np.abs(win[np.isfinite(win) & (win > 0)] - p[2]) < ON_PERSON_M))
+
+
 def run_recording(path: Path, perception) -> dict:
     """One recording through `perception` (reset first): per-frame detections against the truth."""
     truth = read_truth(truth_path(path))
     src = RecordedSource(path)
     perception.reset()
-    rows, ms, misses, falses = [], [], [], []
+    rows, ms, misses, falses, person = [], [], [], [], []
     for i, frame in enumerate(src):
         if i >= len(truth):
             break
@@ -80,11 +100,14 @@ def run_recording(path: Path, perception) -> dict:
                 continue
             d = min((float(np.linalg.norm(p - t)) for p in found), default=np.inf)
             rows.append(d)
+            person.append(on_person(frame.depth, frame.intrinsics, t))
             if d > FOUND_M:
                 misses.append((i, t))
     d = np.array(rows)
     hit = d <= FOUND_M
-    return {"name": path.stem, "frames": len(ms), "hands": len(d),
+    on = np.array(person, dtype=bool)
+    return {"name": path.stem, "frames": len(ms), "hands": len(d), "on_person": int(on.sum()),
+            "found_on_person": int((hit & on).sum()),
             "found_10cm": int(hit.sum()), "found_5cm": int((d <= CLOSE_M).sum()), "false_hands": len(falses),
             "errors_m": d[hit].tolist(), "ms": ms, "skipped": src.skipped,
             "_misses": misses, "_falses": falses, "_path": path}
@@ -101,12 +124,14 @@ def summary(runs: list[dict]) -> dict:
         return round(float(np.percentile(a, q)), 1) if len(a) else None
 
     def share(key, n):
-        return round(sum(r[key] for r in runs) / n, 4) if n else None
+        return round(sum(r.get(key, 0) for r in runs) / n, 4) if n else None
 
     return {"detection_10cm": share("found_10cm", hands), "detection_5cm": share("found_5cm", hands),
             "false_hands_per_frame": share("false_hands", frames),
             "centre_err_mm": {"p50": pct(err, 50), "p95": pct(err, 95)}, "frames": frames, "hands": hands,
-            "ms_per_frame": {"p50": pct(ms, 50), "p99": pct(ms, 99)}}
+            "ms_per_frame": {"p50": pct(ms, 50), "p99": pct(ms, 99)},
+            "truth_on_person": share("on_person", hands),
+            "detection_10cm_on_person": share("found_on_person", sum(r.get("on_person", 0) for r in runs))}
 
 
 def _group(runs: list[dict], key: int) -> dict[str, dict]:
@@ -177,9 +202,11 @@ def markdown(result: dict) -> str:
     def row(name, s):
         return (f"| {name} | {s['detection_10cm']} | {s['detection_5cm']} | {s['false_hands_per_frame']} | "
                 f"{s['centre_err_mm']['p50']} / {s['centre_err_mm']['p95']} | {s['hands']} | {s['frames']} | "
-                f"{s['ms_per_frame']['p50']} / {s['ms_per_frame']['p99']} |")
+                f"{s['ms_per_frame']['p50']} / {s['ms_per_frame']['p99']} | {s['truth_on_person']} | "
+                f"{s['detection_10cm_on_person']} |")
     head = ["| | found within 10 cm | within 5 cm | false hands / frame | centre error p50 / p95 [mm] | "
-            "hands | frames | ms p50 / p99 |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+            "hands | frames | ms p50 / p99 | truth on the person | found within 10 cm of those |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     out = [f"## Real recordings: {result['root']}", "", *head, row("**pooled**", result["pooled"]), "",
            "### By subject", "", *head, *(row(k, v) for k, v in result["by_subject"].items()), "",
            "### By action", "", *head, *(row(k, v) for k, v in result["by_action"].items()), "",
