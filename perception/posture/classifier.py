@@ -21,6 +21,13 @@ hand), so a user can train them on their own camera's images.
   second SVM adds the amplitude's shading over the hand
   (`posture_features.amplitude_features`), used whenever an amplitude crop is
   given; without one the depth SVM answers.
+- `hog_svm`: a histogram of oriented gradients of the whole crop (`posture_features.image_hog`)
+  into an RBF SVM, trained on each crop and its mirror image (a left hand is a mirrored right
+  one). No segmentation: on real colour photos of hands on cluttered backgrounds the
+  silhouette the shape SVM reads is not there to find.
+
+`perception.posture.selection` chooses among them by cross-validation grouped by person
+on the user's own folder (`gesturearm train posture`, method `auto`).
 """
 
 from __future__ import annotations
@@ -43,14 +50,16 @@ from perception.posture.features import (
     FEATURE_FORMAT,
     amplitude_features,
     amplitude_pixel_features,
+    image_hog,
     pixel_features,
     shape_features,
     to_u8,
 )
 
 MODEL_FORMAT = 5  # 4: + amplitude SVM; 5: stored as arrays + JSON (perception.models)
+HOG_FEATURES = 1764  # `image_hog`'s length
 CLASSES = tuple(sorted(p for p in POSTURES if p != "unknown"))  # ("fist", "palm"): the SVM's 0 and 1
-METHODS = ("sift_bow_svm", "shape_svm")
+METHODS = ("sift_bow_svm", "shape_svm", "hog_svm")
 
 
 class _Sift:
@@ -115,6 +124,8 @@ class PostureClassifier(StoredModel):
                 X = np.hstack([X, np.array([amplitude_features(c, a)
                                             for c, a in zip(crops, amplitudes)])])
             return X
+        if self.method == "hog_svm":
+            return np.array([image_hog(c) for c in crops])
         return np.array([self._bow(self._sift.descriptors(c)) for c in crops])
 
     def _fit_svm(self, X: np.ndarray, y: np.ndarray, scaled: bool, name: str):
@@ -155,6 +166,9 @@ class PostureClassifier(StoredModel):
             self.vocabulary_ = Nearest.of(MiniBatchKMeans(k, random_state=self.seed, n_init=3).fit(pool))
             X = np.array([self._bow(d) for d in descs])
             self.svm_, self.scaler_ = self._fit_svm(X, y, False, "svm")
+        elif self.method == "hog_svm":
+            X = np.array([f for c in it for f in (image_hog(c), image_hog(np.ascontiguousarray(c[:, ::-1])))])
+            self.svm_, self.scaler_ = self._fit_svm(X, np.repeat(y, 2), False, "svm")
         else:
             X = np.array([shape_features(c) for c in it])
             self.svm_, self.scaler_ = self._fit_svm(X, y, True, "svm")
@@ -250,6 +264,9 @@ class PostureClassifier(StoredModel):
         obj.svm_amp_ = RbfSvm.read(arrays, "svm_amp") if "svm_amp" in has else None
         obj.scaler_amp_ = Standardizer.read(arrays, "scaler_amp") if "scaler_amp" in has else None
         obj.vocabulary_ = Nearest.read(arrays, "vocabulary") if "vocabulary" in has else None
+        if obj.method == "hog_svm" and obj.svm_.support_vectors.shape[1] != HOG_FEATURES:
+            raise ValueError(f"a hog_svm model reads {HOG_FEATURES} numbers, this one "
+                             f"{obj.svm_.support_vectors.shape[1]}")
         if (obj.method == "shape_svm") != (obj.scaler_ is not None) or \
                 (obj.method == "sift_bow_svm") != (obj.vocabulary_ is not None):
             need = "a scaler" if obj.method == "shape_svm" else "a vocabulary"

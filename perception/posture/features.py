@@ -76,6 +76,22 @@ def mask_hog(mask: np.ndarray, n: int = 32, cell: int = 8, bins: int = 9) -> np.
     return h / (np.linalg.norm(h) + 1e-9)
 
 
+HOG_SIZE, HOG_CELL = 64, 8  # the crop is padded square and resized to this; cell [px]
+
+
+def image_hog(crop: np.ndarray) -> np.ndarray:
+    """HOG of the whole crop (scikit-image's, Dalal & Triggs: 9 orientations, 8 px cells,
+    2x2-cell blocks, L2-Hys): the crop made 8-bit (`to_u8`), padded square and resized to
+    `HOG_SIZE`. 1764 numbers. The gradients of the image, not of a mask: it needs no
+    segmentation, so it reads photos on cluttered backgrounds as well as depth crops.
+    """
+    from skimage.feature import hog
+
+    g = _square(to_u8(crop).astype(np.float32), HOG_SIZE)
+    return hog(g, orientations=9, pixels_per_cell=(HOG_CELL, HOG_CELL), cells_per_block=(2, 2),
+               block_norm="L2-Hys", feature_vector=True)
+
+
 def shape_features(crop: np.ndarray) -> np.ndarray:
     """The `shape_svm` feature vector of one crop (fixed length): silhouette + mask HOG +
     the relief of the crop's values over the hand.

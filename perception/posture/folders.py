@@ -20,6 +20,12 @@ IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
 
 def load_posture_folder(root: Path) -> tuple[list[np.ndarray], list[str], list[str]]:
     """(crops, labels, skipped-file messages) of a class-per-subfolder dataset."""
+    crops, labels, skipped, _ = load_posture_folder_named(root)
+    return crops, labels, skipped
+
+
+def load_posture_folder_named(root: Path) -> tuple[list[np.ndarray], list[str], list[str], list[str]]:
+    """`load_posture_folder` and each crop's file name."""
     root = Path(root)
     if not root.is_dir():
         raise PerceptionError(f"no dataset folder at {root}")
@@ -27,7 +33,7 @@ def load_posture_folder(root: Path) -> tuple[list[np.ndarray], list[str], list[s
     if missing:
         raise PerceptionError(f"{root}: needs one subfolder per class ({', '.join(CLASSES)}); "
                               f"missing {', '.join(missing)}")
-    crops, labels, skipped = [], [], []
+    crops, labels, skipped, names = [], [], [], []
     for label in CLASSES:
         for path in sorted((root / label).iterdir()):
             if path.suffix.lower() not in IMAGE_SUFFIXES:
@@ -40,9 +46,10 @@ def load_posture_folder(root: Path) -> tuple[list[np.ndarray], list[str], list[s
                 img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2GRAY)
             crops.append(img.astype(np.float32))
             labels.append(label)
+            names.append(path.name)
     if not crops:
         raise PerceptionError(f"{root}: no readable images in {', '.join(CLASSES)}")
-    return crops, labels, skipped
+    return crops, labels, skipped, names
 
 
 def write_posture_folder(root: Path, samples, kind: str = "depth") -> dict[str, int]:
@@ -58,6 +65,6 @@ def write_posture_folder(root: Path, samples, kind: str = "depth") -> dict[str, 
         else:
             scale = 60000.0 / max(float(img.max()), 1e-9)
             out = np.clip(img * scale, 0, 65535).astype(np.uint16)
-        cv2.imwrite(str(root / s.posture / f"{i:05d}_op{s.operator}.png"), out)
+        cv2.imwrite(str(root / s.posture / f"op{s.operator}_{i:05d}.png"), out)  # person first
         counts[s.posture] += 1
     return counts
