@@ -21,14 +21,57 @@ def _eval_real(args: argparse.Namespace) -> int:
     )
     from scenarios.report import write_results
 
-    per = Perception(default_posture_model(), centre=default_centre_model(), ranker=default_candidate_model())
+    pixels = load_pixel_model(args.pixels)
+    per = Perception(default_posture_model(), centre=default_centre_model(), ranker=default_candidate_model(),
+                     pixels=pixels)
     out = Path(args.json)
     runs = [evaluate_real(Path(root), per, lambda it: progress(it, "recordings", " rec"))
             for root in args.real]
     png = [draw_misses(r, out.with_name(f"{out.stem}_real{i}.png")) for i, r in enumerate(runs)]
-    res = {"real": [public(r) | {"png": str(p) if p else None} for r, p in zip(runs, png)], "runs": []}
-    write_results(out, res, "\n".join(markdown(r) for r in runs), page="eval-perception-real")
+    used = {"pixels": None if pixels is None else str(args.pixels),
+            "pixels_meta": getattr(pixels, "meta", None)}
+    res = {"real": [public(r) | {"png": str(p) if p else None} | used for r, p in zip(runs, png)], "runs": []}
+    forest = ("no hand-pixel forest (`--pixels none`)" if pixels is None else
+              f"hand-pixel forest `{args.pixels}`: {pixels.meta.get('source', pixels.meta)}")
+    note = (f"Candidates vetoed by the {forest}. *Truth on the person*: the share of counted true hands "
+            "whose point lies on the depth image (a skeleton joint off the person cannot be found from the "
+            "depth); the last column is the detection over those alone.\n\n")
+    write_results(out, res, note + "\n".join(markdown(r) for r in runs), page="eval-perception-real")
     print(f"wrote {out}, {out.with_suffix('.md')} and the PNGs of misses: {[str(p) for p in png if p]}")
+    return 0
+
+
+def load_pixel_model(name: str):
+    """The hand-pixel forest `--pixels` names: `default`, `none` (no veto) or a model file."""
+    from perception.hands.pixels import HandPixelModel
+    from perception.training.defaults import default_handload_pixel_model
+
+    if name == "none":
+        return None
+    return default_handload_pixel_model() if name == "default" else HandPixelModel.load(Path(name))
+
+
+def _train_hand_pixels(args: argparse.Namespace) -> int:
+    from perception.eval.real import find_recordings
+    from perception.hands.pixels import HandPixelModel
+    from perception.training.hand_pixels import Rows, real_rows, synthetic_rows, train_hand_pixels
+
+    subjects = {int(s) for s in args.subjects.split(",")} if args.subjects else None
+    model, rows = HandPixelModel(seed=args.seed), Rows()
+    for root in args.real:
+        recs = find_recordings(Path(root))
+        real_rows(progress(recs, f"real {root}", " rec"), model.offsets_, rows,
+                  keep=None if subjects is None else subjects.__contains__)
+    if args.synthetic_operators:
+        synthetic_rows(args.synthetic_operators, args.synthetic_frames, args.resolutions.split(","),
+                       model.offsets_, rows, progress=lambda it: progress(it, "synthetic", " run"))
+    if not rows.y:
+        raise GesturearmError("no training pixels: give --real folders with hand truth or "
+                              "--synthetic-operators")
+    model = train_hand_pixels(model, rows)
+    model.meta.update(real=[str(r) for r in args.real], subjects_kept=sorted(subjects) if subjects else "all")
+    saved = model.save(Path(args.out))
+    print(json.dumps({"model": str(saved), **model.meta}))
     return 0
 
 
@@ -43,7 +86,8 @@ def _eval_perception(args: argparse.Namespace) -> int:
     if args.frames:
         cfg.frames_per_run = args.frames
     out_dir = Path(args.json).parent
-    res = evaluate(cfg, out_dir, progress=lambda m: print(m, file=sys.stderr))
+    res = evaluate(cfg, out_dir, progress=lambda m: print(m, file=sys.stderr),
+                   pixels=load_pixel_model(args.pixels))
     page = None if args.quick or args.frames else "eval-perception"
     write_results(Path(args.json), res, markdown(res), page=page)
     print(f"wrote {args.json}, {Path(args.json).with_suffix('.md')}"
@@ -72,17 +116,29 @@ def _eval_gestures(args: argparse.Namespace) -> int:
 
 def _train_posture(args: argparse.Namespace) -> int:
     from perception.posture.classifier import PostureClassifier
-    from perception.posture.folders import load_posture_folder
+    from perception.posture.folders import load_posture_folder_named
+    from perception.posture.selection import choose_method, cross_validate, person_groups
 
-    crops, labels, skipped = load_posture_folder(Path(args.data))
+    crops, labels, skipped, names = load_posture_folder_named(Path(args.data))
     for msg in skipped:
         print(f"skipped {msg}", file=sys.stderr)
-    clf = PostureClassifier(args.method, C=args.C, vocabulary_size=args.words)
+    params = {"C": args.C, "vocabulary_size": args.words}
+    cv = None
+    method = args.method
+    if method == "auto":
+        cv = cross_validate(crops, labels, person_groups(names), folds=args.folds,
+                            progress=lambda it: progress(it, "cross-validation", " method"), **params)
+        method = choose_method(cv)
+        for m, r in cv["methods"].items():
+            print(f"{m}: palm {r['palm']:.4f}, fist {r['fist']:.4f} (score {r['score']:.4f})"
+                  + ("  <- chosen" if m == method else ""), file=sys.stderr)
+    clf = PostureClassifier(method, **params)
     clf.fit(crops, labels, progress=lambda it: progress(it, "features"))
-    clf.meta.update(data=str(args.data), skipped=len(skipped))
+    clf.meta.update(data=str(args.data), skipped=len(skipped), chosen_by="grouped cross-validation"
+                    if cv else "--method", cross_validation=cv)
     saved = clf.save(Path(args.out))
     print(json.dumps({"model": str(saved), "description": str(saved.with_suffix(".json")),
-                      "method": args.method, **clf.meta}))
+                      "method": method, **clf.meta}))
     return 0
 
 
@@ -132,6 +188,9 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
                    help="instead, real recordings with hand truth (NAME.npz + NAME.hands.json, as "
                         "`gesturearm import utdmhad` writes them): detection within 10 / 5 cm of the raised "
                         "or held-out hands, false hands per frame, centre error, time; repeatable")
+    e.add_argument("--pixels", default="default", metavar="MODEL",
+                   help="the hand-pixel forest that vetoes the tracker's candidates: `default` (the "
+                        "shipped one), `none`, or a file from `train hand-pixels`")
     e.set_defaults(func=_eval_perception)
 
     e = eval_sub.add_parser("gestures", help="five-state classifier, real Kinect data, assembly gestures",
@@ -157,14 +216,40 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
 
     t = train_sub.add_parser("posture", help="train palm/fist on a folder of images",
                              description="DIR holds palm/ and fist/ subfolders of image files "
-                             "(PNG/JPEG, 8- or 16-bit; greyscale or depth crops of any size). "
-                             "The model is saved with its method, classes and format version.")
+                             "(PNG/JPEG, 8- or 16-bit; colour photos, greyscale IR/amplitude or depth "
+                             "crops of any size). By default the method is chosen by cross-validation "
+                             "grouped by person (a file's person is its name up to the first _ or -): "
+                             "each method is scored on people it was not trained on, by its worse "
+                             "class's recall; the scores and the choice are printed and stored in the "
+                             "model's .json. The model is saved with its method, classes and format.")
     t.add_argument("--data", required=True)
     t.add_argument("--out", required=True)
-    t.add_argument("--method", default="shape_svm", choices=["shape_svm", "sift_bow_svm"])
+    t.add_argument("--method", default="auto", choices=["auto", "shape_svm", "sift_bow_svm", "hog_svm"],
+                   help="auto (default): the best of the three by grouped cross-validation")
+    t.add_argument("--folds", type=int, default=5, help="cross-validation folds for --method auto")
     t.add_argument("--C", type=float, default=1000.0, help="SVM C (default: 1000, as the seed)")
     t.add_argument("--words", type=int, default=50, help="SIFT vocabulary size")
     t.set_defaults(func=_train_posture)
+
+    t = train_sub.add_parser("hand-pixels", help="train the hand-pixel forest on recordings with hand truth",
+                             description="Fits the per-pixel hand forest (depth-difference features, "
+                             "Shotton et al. 2011) that vetoes the tracker's candidates, on the body "
+                             "pixels of real recordings with hand truth (NAME.npz + NAME.hands.json) and "
+                             "of synthetic training operators. Keep the subjects you test on out "
+                             "(--subjects).")
+    t.add_argument("--real", action="append", default=[], metavar="DIR",
+                   help="a folder of recordings with hand truth; repeatable")
+    t.add_argument("--subjects", default="",
+                   help="only these subjects of --real (names aNN_sS_tT), e.g. 1,2,3,4")
+    t.add_argument("--synthetic-operators", type=int, default=48,
+                   help="synthetic training operators (0: none)")
+    t.add_argument("--synthetic-frames", type=int, default=4,
+                   help="frames per operator, resolution and noise")
+    t.add_argument("--resolutions", default="224x171,320x240,640x480",
+                   help="synthetic cameras, comma-separated")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", required=True, help="model path (NAME.npz + NAME.json are written)")
+    t.set_defaults(func=_train_hand_pixels)
 
 
 def add_export_command(sub: argparse._SubParsersAction) -> None:
