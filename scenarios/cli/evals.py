@@ -44,11 +44,11 @@ def _eval_real(args: argparse.Namespace) -> int:
 def load_pixel_model(name: str):
     """The hand-pixel forest `--pixels` names: `default`, `none` (no veto) or a model file."""
     from perception.hands.pixels import HandPixelModel
-    from perception.training.defaults import default_handload_pixel_model
+    from perception.training.defaults import default_hand_pixel_model
 
     if name == "none":
         return None
-    return default_handload_pixel_model() if name == "default" else HandPixelModel.load(Path(name))
+    return default_hand_pixel_model() if name == "default" else HandPixelModel.load(Path(name))
 
 
 def _train_hand_pixels(args: argparse.Namespace) -> int:
