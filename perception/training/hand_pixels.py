@@ -115,7 +115,7 @@ def synthetic_rows(operators: int, frames: int, resolutions: Iterable[str], offs
     return rows
 
 
-def train_hand_pixels(model: HandPixelModel, rows: Rows, max_rows: int = 600_000) -> HandPixelModel:
+def train_hand_pixels(model: HandPixelModel, rows: Rows, max_rows: int = 1_000_000) -> HandPixelModel:
     """`model` fitted on (at most `max_rows` of) `rows`, made with its `offsets_`."""
     X, y, group = rows.arrays()
     if len(y) > max_rows:

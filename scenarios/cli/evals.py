@@ -68,7 +68,7 @@ def _train_hand_pixels(args: argparse.Namespace) -> int:
     if not rows.y:
         raise GesturearmError("no training pixels: give --real folders with hand truth or "
                               "--synthetic-operators")
-    model = train_hand_pixels(model, rows)
+    model = train_hand_pixels(model, rows, max_rows=args.max_rows)
     model.meta.update(real=[str(r) for r in args.real], subjects_kept=sorted(subjects) if subjects else "all")
     saved = model.save(Path(args.out))
     print(json.dumps({"model": str(saved), **model.meta}))
@@ -247,6 +247,8 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
                    help="frames per operator, resolution and noise")
     t.add_argument("--resolutions", default="224x171,320x240,640x480",
                    help="synthetic cameras, comma-separated")
+    t.add_argument("--max-rows", type=int, default=1_000_000,
+                   help="pixels the forest is fitted on, drawn at random from all (memory: 1.6 kB each)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", required=True, help="model path (NAME.npz + NAME.json are written)")
     t.set_defaults(func=_train_hand_pixels)
