@@ -7,7 +7,8 @@ frame, as a live stream. Per recording and pooled:
 - `detection_10cm`, `detection_5cm`: of the true hands that are raised above the spine
   joint or held 25 cm or more in front of it (hands down at the side are not counted:
   nobody steers with them), the share with a detected hand that close;
-- `false_hands_per_frame`: detected hands more than 20 cm from every true hand;
+- `false_hands_per_frame`: detected hands more than 20 cm from every true hand, over the
+  judged frames (`frames`; a frame without truth, `frames_unjudged`, judges nothing);
 - `centre_err_mm` {p50, p95}: from each counted true hand to the nearest detected hand,
   over those found within 10 cm (the truth's own error included);
 - `frames`, `hands` (counted true hands), `ms_per_frame` {p50, p99};
@@ -83,12 +84,16 @@ def run_recording(path: Path, perception) -> dict:
     src = RecordedSource(path)
     perception.reset()
     rows, ms, misses, falses, person = [], [], [], [], []
+    unjudged = 0
     for i, frame in enumerate(src):
         if i >= len(truth):
             break
         t0 = time.perf_counter()
         res = perception.process(frame)
         ms.append((time.perf_counter() - t0) * 1e3)
+        if not truth.judged[i]:
+            unjudged += 1
+            continue
         found = [h.p_camera for h in res.hands.values() if h.detected]
         true = [truth.hand(s)[i] for s in SIDES if np.all(np.isfinite(truth.hand(s)[i]))]
         for p in found:
@@ -106,7 +111,8 @@ def run_recording(path: Path, perception) -> dict:
     d = np.array(rows)
     hit = d <= FOUND_M
     on = np.array(person, dtype=bool)
-    return {"name": path.stem, "frames": len(ms), "hands": len(d), "on_person": int(on.sum()),
+    return {"name": path.stem, "frames": len(ms) - unjudged, "frames_unjudged": unjudged,
+            "hands": len(d), "on_person": int(on.sum()),
             "found_on_person": int((hit & on).sum()),
             "found_10cm": int(hit.sum()), "found_5cm": int((d <= CLOSE_M).sum()), "false_hands": len(falses),
             "errors_m": d[hit].tolist(), "ms": ms, "skipped": src.skipped,
@@ -128,7 +134,8 @@ def summary(runs: list[dict]) -> dict:
 
     return {"detection_10cm": share("found_10cm", hands), "detection_5cm": share("found_5cm", hands),
             "false_hands_per_frame": share("false_hands", frames),
-            "centre_err_mm": {"p50": pct(err, 50), "p95": pct(err, 95)}, "frames": frames, "hands": hands,
+            "centre_err_mm": {"p50": pct(err, 50), "p95": pct(err, 95)}, "frames": frames,
+            "frames_unjudged": sum(r.get("frames_unjudged", 0) for r in runs), "hands": hands,
             "ms_per_frame": {"p50": pct(ms, 50), "p99": pct(ms, 99)},
             "truth_on_person": share("on_person", hands),
             "detection_10cm_on_person": share("found_on_person", sum(r.get("on_person", 0) for r in runs))}

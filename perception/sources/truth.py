@@ -14,6 +14,11 @@ body's spine joint: a hand counts as raised when it is above it and as held out 
 it is 25 cm or more in front of it. `tolerance_m` says how far the truth itself may be
 off (a Kinect skeleton's hand joint lags fast hands and sits inside the hand). The file
 may come from a skeleton (`gesturearm import utdmhad`) or be marked by hand.
+
+A frame's entry may itself be null: the frame has no truth at all (the skeleton does not
+cover it, or it was not marked). Such a frame is not judged: a hand reported in it is
+neither found nor false. An entry with both hands null is judged: no hand is in view,
+and any hand reported there is a false one.
 """
 
 from __future__ import annotations
@@ -40,6 +45,11 @@ class HandTruth:
     spine: np.ndarray
     tolerance_m: float
     source: str
+    judged: np.ndarray | None = None  # (frames,) False where the frame has no truth at all
+
+    def __post_init__(self):
+        if self.judged is None:
+            object.__setattr__(self, "judged", np.ones(len(self.left), bool))
 
     def __len__(self) -> int:
         return len(self.left)
@@ -56,17 +66,20 @@ def truth_path(recording: Path) -> Path:
     return stem.with_name(stem.name + ".hands.json")
 
 
-def write_truth(path: Path, left, right, spine=None, source: str = "", tolerance_m: float = 0.1) -> None:
+def write_truth(path: Path, left, right, spine=None, source: str = "", tolerance_m: float = 0.1,
+                judged=None) -> None:
     """Write hand truth: per frame the left and right hand (and spine) positions [m], camera
-    frame; a row of NaN (or None) is written as null.
+    frame; a row of NaN (or None) is written as null, and a frame `judged` False (default:
+    all judged) as a null entry.
     """
     def rows(a):
         a = a if a is not None else [None] * len(left)
         return [None if r is None or not np.all(np.isfinite(r)) else [round(float(v), 5) for v in r]
                 for r in a]
 
-    frames = [{"left": lft, "right": rgt, "spine": sp}
-              for lft, rgt, sp in zip(rows(left), rows(right), rows(spine))]
+    judged = [True] * len(left) if judged is None else [bool(j) for j in judged]
+    frames = [{"left": lft, "right": rgt, "spine": sp} if ok else None
+              for lft, rgt, sp, ok in zip(rows(left), rows(right), rows(spine), judged)]
     Path(path).write_text(json.dumps({"format": FORMAT, "frame_id": "camera", "source": source,
                                       "tolerance_m": tolerance_m, "frames": frames}))
 
@@ -83,9 +96,13 @@ def read_truth(path: Path) -> HandTruth:
     if d.get("frame_id", "camera") != "camera":
         raise PerceptionError(f"{path}: hand truth must be in the camera frame, got {d.get('frame_id')!r}")
     out = {k: np.full((len(d["frames"]), 3), np.nan) for k in (*SIDES, "spine")}
+    judged = np.ones(len(d["frames"]), bool)
     for i, fr in enumerate(d["frames"]):
+        if fr is None:
+            judged[i] = False
+            continue
         if not isinstance(fr, dict):
-            raise PerceptionError(f"{path}: frame {i} is not an object")
+            raise PerceptionError(f"{path}: frame {i} is neither an object nor null")
         for k, arr in out.items():
             v = fr.get(k)
             if v is None:
@@ -98,4 +115,4 @@ def read_truth(path: Path) -> HandTruth:
     tol = d.get("tolerance_m", 0.1)
     if not isinstance(tol, (int, float)) or not 0 < tol < 1:
         raise PerceptionError(f"{path}: 'tolerance_m' must be a number in (0, 1) m, got {tol!r}")
-    return HandTruth(out["left"], out["right"], out["spine"], float(tol), str(d.get("source", "")))
+    return HandTruth(out["left"], out["right"], out["spine"], float(tol), str(d.get("source", "")), judged)

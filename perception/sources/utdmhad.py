@@ -229,8 +229,10 @@ def import_utdmhad(src: Path, dst: Path, progress: Callable | None = None, camer
         joints = shifted(skeleton, sync["skeleton_lag_frames"], len(depth))
         np.savez_compressed(dst / f"{name}.npz", depth=depth, fx=cam["fx"], fy=cam["fy"], cx=cam["cx"],
                             cy=cam["cy"], depth_unit_m=0.001, fps=30.0, T_world_camera=T)
+        covered = np.all(np.isfinite(joints[:, HEAD]), axis=1)  # uncovered frames are not judged
         write_truth(dst / f"{name}.hands.json", joints[:, LEFT_HAND], joints[:, RIGHT_HAND],
-                    joints[:, SPINE], source=f"UTD-MHAD {name}, Kinect v1 skeleton", tolerance_m=0.1)
+                    joints[:, SPINE], source=f"UTD-MHAD {name}, Kinect v1 skeleton", tolerance_m=0.1,
+                    judged=covered)
     return {"recordings": len(data), "frames": int(sum(len(d) for _, d, _ in data)),
             "intrinsics": {k: cam[k] for k in ("fx", "fy", "cx", "cy")}, "fit": cam.get("fit"),
             "floor": cam.get("floor_fit"), "sync": sync,
