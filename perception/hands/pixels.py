@@ -30,7 +30,7 @@ from perception.kernels import pixels as pk
 from perception.models.base import StoredModel
 
 if TYPE_CHECKING:
-    from perception.hands.types import Hand
+    from perception.hands.types import Hand, TrackerConfig
     from perception.sources.frame import Intrinsics
 
 MODEL_FORMAT = 1
@@ -162,3 +162,97 @@ def _flatten(forest) -> tuple[np.ndarray, np.ndarray]:
         roots.append(n)
         n += t.node_count
     return np.ascontiguousarray(np.vstack(blocks)), np.asarray(roots, dtype=np.int64)
+
+
+def veto(model: HandPixelModel, candidates: list[Hand], depth: np.ndarray, fg: np.ndarray,
+         intrinsics: Intrinsics, min_p: float, debug: list) -> list[Hand]:
+    """The candidates the forest takes for hands: their pixels' mean probability at least
+    `min_p` (each gets `pixel_p`; the others are noted in `debug`).
+    """
+    for h in candidates:
+        h.pixel_p = model.hand_probability(h, depth, fg, intrinsics)
+        if h.pixel_p < min_p:
+            debug.append(("pixels_not_hand", round(h.pixel_p, 3), h.p_camera.copy()))
+    return [h for h in candidates if h.pixel_p >= min_p]
+
+
+def mode_hands(model: HandPixelModel, graph, image: tuple, chosen: list[Hand], head_p: np.ndarray,
+               n: int, cfg: TrackerConfig) -> list[Hand]:
+    """Up to `n` hands where the forest finds them and the geodesic search did not: the
+    densest places of the body's hand pixels (`kernels.pixels.hand_modes`, 7 cm around,
+    over every third body node above 0.4) with a mass of at least `min_mass` and a node
+    within 5 cm of at least `min_peak`, more than 15 cm from every hand `chosen`. A hand before the chest at
+    the body's depth is no end of the body and no part held before it; this finds it.
+    """
+    from perception.hands.geodesic import sample_route
+
+    depth, fg, rays, intrinsics = image
+    min_mass, min_peak = cfg.pixel_mode_min_mass, cfg.pixel_mode_min_peak
+    # every third node (the forest's walk is ~4 us a node, bound by cache misses), none
+    # within 15 cm of a hand already chosen
+    idx = np.arange(0, graph.n, MODE_NODE_STEP)
+    pts = graph.points[idx]
+    for h in chosen:
+        keep = np.sum((pts - h.p_camera) ** 2, axis=1) > 0.15 ** 2
+        idx, pts = idx[keep], pts[keep]
+    if len(idx) == 0:
+        return []
+    rows, cols = graph.rows[idx], graph.cols[idx]
+    p = model.probability(depth, fg, rows, cols, pts[:, 2], intrinsics)
+    out: list[Hand] = []
+    for x, y, z, mass in pk.hand_modes(pts, p, 0.4, MODE_RADIUS_M, 0.18, 3):
+        if len(out) >= n:
+            break
+        c = np.array([x, y, z])
+        d2 = np.sum((pts - c) ** 2, axis=1)
+        if mass < min_mass or not np.any(d2 < 0.05 ** 2) or p[d2 < 0.05 ** 2].max() < min_peak:
+            continue
+        if any(np.linalg.norm(c - h.p_camera) <= 0.15 for h in chosen + out):
+            continue
+        nodes = d2 < MODE_RADIUS_M ** 2
+        hand = _hand_around(c, rows[nodes & (p > 0.4)], cols[nodes & (p > 0.4)],
+                            graph.stride, depth, fg, rays, intrinsics)
+        if hand is None:
+            continue
+        hand.pixel_p = float(np.mean(p[nodes]))
+        hand.route = sample_route(np.vstack([head_p, hand.p_camera]), np.array([1, 0]))
+        out.append(hand)
+    return out
+
+
+MODE_NODE_STEP = 3  # the modes are looked for over every this many body nodes
+MODE_RADIUS_M = 0.07  # a hand's pixels lie this close to its mode
+HAND_PIXELS_M = 0.08  # and the pixels of a mode's hand this close to it
+
+
+def _hand_around(c: np.ndarray, rows: np.ndarray, cols: np.ndarray, stride: int, depth: np.ndarray,
+                 fg: np.ndarray, rays: np.ndarray, intrinsics: Intrinsics) -> Hand | None:
+    """A hand made of the foreground pixels within `HAND_PIXELS_M` of `c`, in the grid cells
+    around the mode's nodes: centroid, PCA axes (normal toward the camera), area.
+    """
+    from perception.hands.types import Hand
+
+    if len(rows) == 0:
+        return None
+    h, w = depth.shape
+    r0, r1 = max(int(rows.min()) - stride, 0), min(int(rows.max()) + stride + 1, h)
+    c0, c1 = max(int(cols.min()) - stride, 0), min(int(cols.max()) + stride + 1, w)
+    d = depth[r0:r1, c0:c1]
+    pts = d[..., None] * rays[r0:r1, c0:c1]
+    keep = fg[r0:r1, c0:c1] & (d > 0) & (np.sum((pts - c) ** 2, axis=-1) < HAND_PIXELS_M ** 2)
+    if np.count_nonzero(keep) < 5:
+        return None
+    rr, cc = np.nonzero(keep)
+    pts = pts[keep]
+    centroid = pts.mean(axis=0)
+    _, vecs = np.linalg.eigh(np.cov((pts - centroid).T))
+    x_axis, z_axis = vecs[:, 2], vecs[:, 0]
+    if z_axis[2] > 0:  # the normal faces the camera
+        z_axis = -z_axis
+    R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+    zs = pts[:, 2]
+    area = float(np.sum(zs * zs) / (intrinsics.fx * intrinsics.fy))
+    hand = Hand("", True, centroid.copy(), centroid.copy(), R, R.copy(), np.zeros((6, 3)),
+                (rr + r0, cc + c0), area, min(max(area / 0.004, 0.2), 1.0), connected=False)
+    hand.p_surface, hand.tip = centroid, c.copy()
+    return hand

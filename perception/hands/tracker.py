@@ -33,6 +33,7 @@ import numpy as np
 from bridge.geometry import quat_xyzw_from_matrix
 from bridge.messages import SIDES
 from perception.body import HAND
+from perception.hands import pixels as px
 from perception.hands.candidates import CandidateModel
 from perception.hands.candidates import features as candidate_features
 from perception.hands.choice import HAND_REACH_M, head_node, head_part
@@ -175,7 +176,8 @@ class HandTracker:
                                 view.top if with_floor else 1.75)
         candidates += on_leg_band  # weighed by a ranker; the rules take none of them
         if self.pixels is not None and candidates:
-            candidates = self._pixel_veto(frame, candidates, depth_s, fg)
+            candidates = px.veto(self.pixels, candidates, depth_s, fg, frame.intrinsics,
+                                 cfg.min_hand_pixel_p, self.debug)
         t5 = time.perf_counter()
         ms["hands"] = (t5 - t4) * 1e3
         self._candidates = (candidates, view.head_p, up, view.top)
@@ -183,8 +185,11 @@ class HandTracker:
         if self.ranker is not None and candidates:
             scores = [self.ranker.score(candidate_features(h, view.head_p, up, view.top))
                       for h in candidates]
-        hands = self._associate(frame, choose(candidates, d_tips, ext_row, cfg, scores)[:2],
-                                view.head_p, lateral_axis)
+        chosen = choose(candidates, d_tips, ext_row, cfg, scores)[:2]
+        if self.pixels is not None and len(chosen) < 2 and cfg.pixel_mode_min_mass > 0:
+            chosen += px.mode_hands(self.pixels, graph, (depth_s, fg, self._rays, frame.intrinsics),
+                                    chosen, view.head_p, 2 - len(chosen), cfg)
+        hands = self._associate(frame, chosen, view.head_p, lateral_axis)
         for hand in hands.values():
             if hand.detected:
                 hand.p_world = frame.to_world(hand.p_camera)
@@ -280,18 +285,6 @@ class HandTracker:
         ms["dijkstra_head"] = (time.perf_counter() - t2) * 1e3
         return BodyView(graph, stride, h_nodes, lat, body, lat_mid, top, cut_h, head_p,
                         d_head + offset, pred, np.ones(graph.n, bool))
-
-    def _pixel_veto(self, frame: DepthFrame, candidates: list[Hand], depth_s: np.ndarray,
-                    fg: np.ndarray) -> list[Hand]:
-        """The candidates the hand-pixel forest (`perception.hands.pixels`) takes for hands:
-        their pixels' mean probability at least `min_hand_pixel_p` (each gets `pixel_p`).
-        """
-        floor = self.config.min_hand_pixel_p
-        for h in candidates:
-            h.pixel_p = self.pixels.hand_probability(h, depth_s, fg, frame.intrinsics)
-            if h.pixel_p < floor:
-                self.debug.append(("pixels_not_hand", round(h.pixel_p, 3), h.p_camera.copy()))
-        return [h for h in candidates if h.pixel_p >= floor]
 
     @staticmethod
     def _noise_1m(graph: BodyGraph, raw: np.ndarray, median: np.ndarray) -> float:

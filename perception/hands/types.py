@@ -52,6 +52,12 @@ class TrackerConfig:
     min_hand_pixel_p: float = 0.3  # with a hand-pixel forest: candidates whose pixels it gives
     # less on average are no hands (`perception.hands.pixels`; chosen on real subject 4 with
     # the forest trained on subjects 1-3: 0.2-0.5 keep the same hands, docs/recordings.md)
+    pixel_mode_min_mass: float = 0.0  # > 0, with a hand-pixel forest and fewer than two
+    pixel_mode_min_peak: float = 0.8  # hands chosen: its modes this heavy and sure are hands too
+    # (`perception.hands.pixels.mode_hands`, over every third node). Off by default: on the
+    # held-out subjects 5-6, mass 4 found 0.688 -> 0.758 of their hands but false hands rose
+    # 0.041 -> 0.067 a frame and the time 3.3 -> 6.4 ms p50 (on subject 4, with the forest of
+    # subjects 1-3, it had been 0.617 -> 0.659 for 0.036 -> 0.050, 3.2 -> 4.6 ms)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

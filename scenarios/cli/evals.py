@@ -13,6 +13,7 @@ from scenarios.cli.progress import progress
 
 def _eval_real(args: argparse.Namespace) -> int:
     from perception.eval.real import draw_misses, evaluate_real, markdown, public
+    from perception.hands import TrackerConfig
     from perception.pipeline import Perception
     from perception.training.defaults import (
         default_candidate_model,
@@ -23,12 +24,12 @@ def _eval_real(args: argparse.Namespace) -> int:
 
     pixels = load_pixel_model(args.pixels)
     per = Perception(default_posture_model(), centre=default_centre_model(), ranker=default_candidate_model(),
-                     pixels=pixels)
+                     pixels=pixels, config=TrackerConfig(pixel_mode_min_mass=args.pixel_modes))
     out = Path(args.json)
     runs = [evaluate_real(Path(root), per, lambda it: progress(it, "recordings", " rec"))
             for root in args.real]
     png = [draw_misses(r, out.with_name(f"{out.stem}_real{i}.png")) for i, r in enumerate(runs)]
-    used = {"pixels": None if pixels is None else str(args.pixels),
+    used = {"pixels": None if pixels is None else str(args.pixels), "pixel_modes": args.pixel_modes,
             "pixels_meta": getattr(pixels, "meta", None)}
     res = {"real": [public(r) | {"png": str(p) if p else None} | used for r, p in zip(runs, png)], "runs": []}
     forest = ("no hand-pixel forest (`--pixels none`)" if pixels is None else
@@ -188,6 +189,9 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
                    help="instead, real recordings with hand truth (NAME.npz + NAME.hands.json, as "
                         "`gesturearm import utdmhad` writes them): detection within 10 / 5 cm of the raised "
                         "or held-out hands, false hands per frame, centre error, time; repeatable")
+    e.add_argument("--pixel-modes", type=float, default=0.0, metavar="MASS",
+                   help="with --real: also take the forest's densest hand places of this mass as hands "
+                        "when fewer than two are found (TrackerConfig.pixel_mode_min_mass; 0: off)")
     e.add_argument("--pixels", default="default", metavar="MODEL",
                    help="the hand-pixel forest that vetoes the tracker's candidates: `default` (the "
                         "shipped one), `none`, or a file from `train hand-pixels`")

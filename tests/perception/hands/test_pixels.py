@@ -81,34 +81,62 @@ def test_a_saved_forest_loads_as_data_and_a_broken_one_is_refused(tmp_path):
     assert header["kind"] == "hand_pixels"
 
 
-@pytest.mark.skipif(not (UTD / "Depth").is_dir(), reason="shared UTD-MHAD recordings not present")
-def test_on_held_out_people_the_forest_removes_false_hands_and_keeps_raised_ones(tmp_path):
-    """Subjects 5 and 6 were kept out of the shipped forest's training (its .json says which)."""
-    from perception.eval.real import evaluate_real
-    from perception.pipeline import Perception
+@pytest.fixture(scope="module")
+def held_out(tmp_path_factory):
+    """UTD-MHAD recordings of subjects 5 and 6, kept out of the shipped forest's training
+    (its .json says which subjects it saw): baseball swings and crossed arms, the worst
+    recordings without the forest.
+    """
     from perception.sources.utdmhad import import_utdmhad
-    from perception.training.defaults import (
-        default_candidate_model,
-        default_centre_model,
-        default_hand_pixel_model,
-    )
+
+    if not (UTD / "Depth").is_dir():
+        pytest.skip("shared UTD-MHAD recordings not present")
+    tmp = tmp_path_factory.mktemp("utd")
+    src = tmp / "src"
+    for sub in ("Depth", "Skeleton"):
+        (src / sub).mkdir(parents=True)
+    for a, s in ((14, 5), (14, 6), (6, 5), (6, 6)):
+        for sub, kind in (("Depth", "depth"), ("Skeleton", "skeleton")):
+            (src / sub / f"a{a}_s{s}_t1_{kind}.mat").symlink_to(UTD / sub / f"a{a}_s{s}_t1_{kind}.mat")
+    import_utdmhad(src, tmp / "rec")
+    return tmp / "rec"
+
+
+def _pooled(root, pixels, **config):
+    from perception.eval.real import evaluate_real
+    from perception.hands import TrackerConfig
+    from perception.pipeline import Perception
+    from perception.training.defaults import default_candidate_model, default_centre_model
+
+    per = Perception(centre=default_centre_model(), ranker=default_candidate_model(), pixels=pixels,
+                     config=TrackerConfig(**config))
+    return evaluate_real(root, per)["pooled"]
+
+
+def test_on_held_out_people_the_forest_removes_false_hands_and_keeps_raised_ones(held_out):
+    from perception.training.defaults import default_hand_pixel_model
 
     pixels = default_hand_pixel_model()
     assert not {5, 6} & set(pixels.meta.get("subjects", []))
-    src = tmp_path / "src"
-    for sub in ("Depth", "Skeleton"):
-        (src / sub).mkdir(parents=True)
-    for a, s in ((14, 5), (14, 6), (6, 6)):  # baseball swing, arm cross: the worst without it
-        for sub, kind in (("Depth", "depth"), ("Skeleton", "skeleton")):
-            (src / sub / f"a{a}_s{s}_t1_{kind}.mat").symlink_to(UTD / sub / f"a{a}_s{s}_t1_{kind}.mat")
-    import_utdmhad(src, tmp_path / "rec")
-    centre, ranker = default_centre_model(), default_candidate_model()
-    without = evaluate_real(tmp_path / "rec", Perception(centre=centre, ranker=ranker))["pooled"]
-    with_ = evaluate_real(tmp_path / "rec", Perception(centre=centre, ranker=ranker, pixels=pixels))["pooled"]
-    assert without["false_hands_per_frame"] > 0.2  # the failure this forest is for
+    without, with_ = _pooled(held_out, None), _pooled(held_out, pixels)
+    assert without["false_hands_per_frame"] > 0.15  # the failure this forest is for
     assert with_["false_hands_per_frame"] < 0.5 * without["false_hands_per_frame"]
     assert with_["detection_10cm"] >= without["detection_10cm"] - 0.03
 
+
+def test_the_forests_modes_find_hands_held_before_the_chest(held_out):
+    """Crossed arms: the hands lie on the chest at the body's depth, no end of the body."""
+    from perception.training.defaults import default_hand_pixel_model
+
+    pixels = default_hand_pixel_model()
+    crossed = held_out.parent / "crossed"
+    crossed.mkdir(exist_ok=True)
+    for f in held_out.glob("a06_*"):
+        (crossed / f.name).symlink_to(f)
+    veto_only = _pooled(crossed, pixels)
+    modes = _pooled(crossed, pixels, pixel_mode_min_mass=4.0)
+    assert modes["detection_10cm"] >= veto_only["detection_10cm"] + 0.10
+    assert modes["false_hands_per_frame"] <= 0.1
 
 def test_training_rows_come_from_the_tracked_body_and_the_renderers_hands():
     from perception.training.hand_pixels import Rows, subject_of, synthetic_rows, train_hand_pixels
