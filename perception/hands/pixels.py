@@ -35,7 +35,8 @@ if TYPE_CHECKING:
 
 MODEL_FORMAT = 1
 HAND_RADIUS_M = 0.08  # a training pixel this close to a true hand's centre is hand
-MAX_PIXELS = 48  # pixels of a candidate scored (evenly spread over it)
+MAX_PIXELS = 24  # pixels of a candidate scored, evenly spread over it (48: the same hands on
+# subject 4, 0.4 ms more a frame)
 
 
 def random_offsets(n: int, radius_m: float, seed: int, unary_share: float = 0.25) -> np.ndarray:
