@@ -9,12 +9,14 @@ hands. The forest looks at each pixel's surroundings instead (`perception.kernel
 depth differences of probe pairs up to `radius_m` away, in metres at the pixel's range)
 and gives the probability that the pixel lies within `HAND_RADIUS_M` of a hand's centre.
 A candidate whose pixels score under `TrackerConfig.min_hand_pixel_p` on average is no
-hand.
+hand (`veto`). Where fewer than two hands are chosen, the densest places of hand pixels can
+be hands too (`mode_hands`; off unless `TrackerConfig.pixel_mode_min_mass` > 0).
 
 Trained by `perception.training.hand_pixels` on the body pixels of real recordings with
 hand truth (a skeleton's hand joints) and of synthetic training operators (the renderer's
 hand centres); scikit-learn's ExtraTreesClassifier fits it, and the fitted trees are kept
-as flat arrays walked by the kernel (~1 us a pixel for 4 trees of depth 20).
+as flat arrays walked by the kernel (~4 us a pixel for 4 trees of depth 20, ~1 MB of nodes:
+the walk waits on cache misses).
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ MODEL_FORMAT = 1
 HAND_RADIUS_M = 0.08  # a training pixel this close to a true hand's centre is hand
 MAX_PIXELS = 24  # pixels of a candidate scored, evenly spread over it (48: the same hands on
 # subject 4, 0.4 ms more a frame)
+MODE_NODE_STEP = 3  # the modes are looked for over every this many body nodes
+MODE_RADIUS_M = 0.07  # a hand's pixels lie this close to its mode
+HAND_PIXELS_M = 0.08  # and the pixels of a mode's hand this close to it
 
 
 def random_offsets(n: int, radius_m: float, seed: int, unary_share: float = 0.25) -> np.ndarray:
@@ -181,9 +186,11 @@ def mode_hands(model: HandPixelModel, graph, image: tuple, chosen: list[Hand], h
                n: int, cfg: TrackerConfig) -> list[Hand]:
     """Up to `n` hands where the forest finds them and the geodesic search did not: the
     densest places of the body's hand pixels (`kernels.pixels.hand_modes`, 7 cm around,
-    over every third body node above 0.4) with a mass of at least `min_mass` and a node
-    within 5 cm of at least `min_peak`, more than 15 cm from every hand `chosen`. A hand before the chest at
-    the body's depth is no end of the body and no part held before it; this finds it.
+    over every third body node above 0.4) with a mass of at least
+    `cfg.pixel_mode_min_mass` and a node within 5 cm of at least `cfg.pixel_mode_min_peak`,
+    more than 15 cm from every hand `chosen`. A hand before the chest at the body's depth
+    is no end of the body and no part held before it; this finds it. `image`: (filtered
+    depth, foreground mask, the pixels' rays, intrinsics).
     """
     from perception.hands.geodesic import sample_route
 
@@ -219,11 +226,6 @@ def mode_hands(model: HandPixelModel, graph, image: tuple, chosen: list[Hand], h
         hand.route = sample_route(np.vstack([head_p, hand.p_camera]), np.array([1, 0]))
         out.append(hand)
     return out
-
-
-MODE_NODE_STEP = 3  # the modes are looked for over every this many body nodes
-MODE_RADIUS_M = 0.07  # a hand's pixels lie this close to its mode
-HAND_PIXELS_M = 0.08  # and the pixels of a mode's hand this close to it
 
 
 def _hand_around(c: np.ndarray, rows: np.ndarray, cols: np.ndarray, stride: int, depth: np.ndarray,
