@@ -138,6 +138,7 @@ def test_the_forests_modes_find_hands_held_before_the_chest(held_out):
     assert modes["detection_10cm"] >= veto_only["detection_10cm"] + 0.10
     assert modes["false_hands_per_frame"] <= 0.1
 
+
 def test_training_rows_come_from_the_tracked_body_and_the_renderers_hands():
     from perception.training.hand_pixels import Rows, subject_of, synthetic_rows, train_hand_pixels
 
