@@ -47,7 +47,8 @@ def cross_validate(crops: list[np.ndarray], labels: list[str], groups: list[str]
         raise PerceptionError(f"choosing a posture method needs at least 2 crops of each class; got "
                               f"{ {c: int((y == c).sum()) for c in CLASSES} }")
     splits = list(StratifiedGroupKFold(k, shuffle=True, random_state=seed).split(np.zeros(len(y)), y, groups))
-    out: dict = {"folds": k, "groups": n_groups, "methods": {}}
+    # every file its own group: the names say no person, and the folds are not grouped by one
+    out: dict = {"folds": k, "groups": n_groups, "grouped_by_person": n_groups < len(groups), "methods": {}}
     for method in (progress(methods) if progress else methods):
         recalls = []
         for train, test in splits:

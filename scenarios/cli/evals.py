@@ -129,6 +129,10 @@ def _train_posture(args: argparse.Namespace) -> int:
     if method == "auto":
         cv = cross_validate(crops, labels, person_groups(names), folds=args.folds,
                             progress=lambda it: progress(it, "cross-validation", " method"), **params)
+        if not cv["grouped_by_person"]:
+            print("warning: no two files share a person prefix (PERSON_xxx.png), so the folds are not "
+                  "grouped by person and the scores are of people the methods were trained on",
+                  file=sys.stderr)
         method = choose_method(cv)
         for m, r in cv["methods"].items():
             print(f"{m}: palm {r['palm']:.4f}, fist {r['fist']:.4f} (score {r['score']:.4f})"

@@ -43,7 +43,7 @@ def test_no_fold_scores_a_person_the_method_was_trained_on(monkeypatch):
 
     monkeypatch.setattr(selection, "PostureClassifier", Spy)
     cv = selection.cross_validate(crops, labels, groups, methods=("shape_svm",), folds=3)
-    assert cv["folds"] == 3 and len(seen) == 3
+    assert cv["folds"] == 3 and len(seen) == 3 and cv["grouped_by_person"]
     assert all(not (trained & tested) for trained, tested in seen)
     assert set().union(*(tested for _, tested in seen)) == set(range(6))
     assert cv["methods"]["shape_svm"]["score"] == 0.0 and cv["methods"]["shape_svm"]["palm"] == 1.0
