@@ -1,6 +1,6 @@
 """Training: data sets made through the live pipeline on the synthetic operator
 (`crops`, `arm_gesture_data`, `assembly_data`, and `hand_pixels` from real recordings
-too), the default models (`defaults`: shipped,
+too; `real_crops`: a user's recordings as posture folders), the default models (`defaults`: shipped,
 cached, or trained on first use) and the numba warm-up (`warm_kernels`).
 """
 

@@ -262,9 +262,26 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
     t.set_defaults(func=_train_hand_pixels)
 
 
+def _export_hand_crops(args: argparse.Namespace) -> int:
+    from perception.pipeline import Perception
+    from perception.training.defaults import default_candidate_model, default_centre_model
+    from perception.training.real_crops import export_crops
+
+    recs = [Path(r) for r in args.recording]
+    missing = [str(r) for r in recs if not r.exists()]
+    if missing:
+        raise GesturearmError(f"no such recording: {', '.join(missing)}")
+    per = Perception(centre=default_centre_model(), ranker=default_candidate_model(),
+                     pixels=load_pixel_model(args.pixels))
+    written = export_crops(recs, per, Path(args.out), args.label, args.person, args.kind,
+                           progress=lambda it: progress(it, "recordings", " rec"))
+    print(json.dumps({"out": args.out, "label": args.label, "person": args.person, "written": written}))
+    return 0
+
+
 def add_export_command(sub: argparse._SubParsersAction) -> None:
-    """`gesturearm export posture-data`."""
-    x = sub.add_parser("export", help="write synthetic datasets in the folder formats")
+    """`gesturearm export posture-data` and `export hand-crops`."""
+    x = sub.add_parser("export", help="write datasets in the folder formats")
     xs = x.add_subparsers(dest="what", metavar="WHAT", required=True)
     p = xs.add_parser("posture-data", help="tracked synthetic hand crops as palm/ fist/ PNGs",
                       description="Renders random operators, tracks their hands and writes the "
@@ -277,3 +294,20 @@ def add_export_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_export_posture)
+
+    p = xs.add_parser("hand-crops", help="your recordings' tracked hands as posture crops",
+                      description="Runs the default perception over recordings (NAME.npz or a PNG folder) "
+                      "and writes every tracked hand as a 16-bit PNG crop into OUT/LABEL/, named "
+                      "PERSON_RECORDING_FRAME_SIDE.png, for `gesturearm train posture`. Record the open "
+                      "palm and the fist separately and export each under its label. With NAME.hands.json "
+                      "beside a recording, only hands within 10 cm of a true hand are written.")
+    p.add_argument("--recording", action="append", required=True, metavar="REC",
+                   help="a recording; repeatable")
+    p.add_argument("--label", required=True, choices=["palm", "fist"], help="what the hands in them show")
+    p.add_argument("--person", required=True,
+                   help="who is in them (no _ - or spaces): the folds are grouped by it")
+    p.add_argument("--out", required=True, help="the posture folder (LABEL/ is made in it)")
+    p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
+    p.add_argument("--pixels", default="default", metavar="MODEL",
+                   help="the hand-pixel forest: `default`, `none` or a file")
+    p.set_defaults(func=_export_hand_crops)
