@@ -16,6 +16,11 @@ Per frame (`HandTracker.update`):
    points;
 5. left/right: nearest to the previous hands, else by the operator's side.
 
+With a hand-pixel forest (`perception.hands.pixels`), the candidates whose pixels it does
+not take for hand are dropped before the choice (feet, knees and hips on real frames), and,
+when `TrackerConfig.pixel_mode_min_mass` is set, its own densest hand places fill in where
+fewer than two hands were chosen.
+
 Steps 1-2 are `HandTracker._body_view`; the search for hands among the body's
 branch ends and the parts held out before it, and the choice of one per limb,
 are `perception.hands.search`; the tests that tell head, hands and elbows apart
