@@ -213,13 +213,14 @@ def mode_hands(model: HandPixelModel, graph, image: tuple, chosen: list[Hand], h
             break
         c = np.array([x, y, z])
         d2 = np.sum((pts - c) ** 2, axis=1)
-        if mass < min_mass or not np.any(d2 < 0.05 ** 2) or p[d2 < 0.05 ** 2].max() < min_peak:
+        close = d2 < 0.05 ** 2
+        if mass < min_mass or not np.any(close) or p[close].max() < min_peak:
             continue
         if any(np.linalg.norm(c - h.p_camera) <= 0.15 for h in chosen + out):
             continue
         nodes = d2 < MODE_RADIUS_M ** 2
-        hand = _hand_around(c, rows[nodes & (p > 0.4)], cols[nodes & (p > 0.4)],
-                            graph.stride, depth, fg, rays, intrinsics)
+        sure = nodes & (p > 0.4)
+        hand = _hand_around(c, rows[sure], cols[sure], graph.stride, depth, fg, rays, intrinsics)
         if hand is None:
             continue
         hand.pixel_p = float(np.mean(p[nodes]))

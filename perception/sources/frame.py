@@ -121,6 +121,11 @@ class DepthFrame:
         T = self.T_world_camera
         return np.asarray(p_camera) @ T[:3, :3].T + T[:3, 3]
 
+    def to_camera(self, p_world: np.ndarray) -> np.ndarray:
+        """World-frame points (..., 3) in the camera frame (`to_world`'s inverse)."""
+        T = self.T_world_camera
+        return (np.asarray(p_world) - T[:3, 3]) @ T[:3, :3]
+
     @property
     def up_camera(self) -> np.ndarray:
         """World up (z) expressed in the camera frame (-y when no pose is known)."""

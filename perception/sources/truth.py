@@ -45,11 +45,7 @@ class HandTruth:
     spine: np.ndarray
     tolerance_m: float
     source: str
-    judged: np.ndarray | None = None  # (frames,) False where the frame has no truth at all
-
-    def __post_init__(self):
-        if self.judged is None:
-            object.__setattr__(self, "judged", np.ones(len(self.left), bool))
+    judged: np.ndarray  # (frames,) False where the frame has no truth at all
 
     def __len__(self) -> int:
         return len(self.left)

@@ -57,8 +57,7 @@ def tracked_crops(operators: list[int], frames_per_operator: int, resolution: st
             tracker = HandTracker()
             res = tracker.update(rf.frame)
             if candidates is not None:
-                T_cw = np.linalg.inv(rf.frame.T_world_camera)
-                truth = [T_cw[:3, :3] @ t.centre + T_cw[:3, 3] for t in rf.hands.values()]
+                truth = [rf.frame.to_camera(t.centre) for t in rf.hands.values()]
                 candidates += [(x, min(float(np.linalg.norm(h.p_camera - c)) for c in truth))
                                for h, x in tracker.candidate_rows()]
             for hand in res.hands.values():

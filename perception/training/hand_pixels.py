@@ -109,8 +109,7 @@ def synthetic_rows(operators: int, frames: int, resolutions: Iterable[str], offs
                 rf = scene.render(op, s.pose, rng=rng)
                 tracker.reset()
                 tracker.update(rf.frame)
-                T_cw = np.linalg.inv(rf.frame.T_world_camera)
-                true = [T_cw[:3, :3] @ t.centre + T_cw[:3, 3] for t in rf.hands.values()]
+                true = [rf.frame.to_camera(t.centre) for t in rf.hands.values()]
                 rows.add_frame(tracker, rf.frame, true, offsets, rng, others, -1 - op_i)
     return rows
 

@@ -42,6 +42,14 @@ def _eval_real(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_pixels_argument(parser: argparse.ArgumentParser) -> None:
+    """`--pixels MODEL`, read by `load_pixel_model` (perception, eval perception, export hand-crops)."""
+    parser.add_argument("--pixels", default="default", metavar="MODEL",
+                        help="the hand-pixel forest that vetoes candidates it does not take for hands (feet, "
+                             "knees): `default` (the shipped one, learnt on real Kinect recordings and "
+                             "synthetic frames), `none`, or a file from `train hand-pixels`")
+
+
 def load_pixel_model(name: str):
     """The hand-pixel forest `--pixels` names: `default`, `none` (no veto) or a model file."""
     from perception.hands.pixels import HandPixelModel
@@ -196,9 +204,7 @@ def add_eval_train_commands(eval_sub, train_sub) -> None:
     e.add_argument("--pixel-modes", type=float, default=0.0, metavar="MASS",
                    help="with --real: also take the forest's densest hand places of this mass as hands "
                         "when fewer than two are found (TrackerConfig.pixel_mode_min_mass; 0: off)")
-    e.add_argument("--pixels", default="default", metavar="MODEL",
-                   help="the hand-pixel forest that vetoes the tracker's candidates: `default` (the "
-                        "shipped one), `none`, or a file from `train hand-pixels`")
+    add_pixels_argument(e)
     e.set_defaults(func=_eval_perception)
 
     e = eval_sub.add_parser("gestures", help="five-state classifier, real Kinect data, assembly gestures",
@@ -308,6 +314,5 @@ def add_export_command(sub: argparse._SubParsersAction) -> None:
                    help="who is in them (no _ - or spaces): the folds are grouped by it")
     p.add_argument("--out", required=True, help="the posture folder (LABEL/ is made in it)")
     p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
-    p.add_argument("--pixels", default="default", metavar="MODEL",
-                   help="the hand-pixel forest: `default`, `none` or a file")
+    add_pixels_argument(p)
     p.set_defaults(func=_export_hand_crops)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from bridge.errors import GesturearmError
 from bridge.transport import add_transport_args, transport_from_args
+from scenarios.cli.evals import add_pixels_argument, load_pixel_model
 
 
 def _perception(args: argparse.Namespace) -> int:
@@ -38,8 +39,6 @@ def _perception(args: argparse.Namespace) -> int:
 
         ranker = (CandidateModel.load(Path(args.ranker)) if args.ranker
                   else default_candidate_model())
-    from scenarios.cli.evals import load_pixel_model
-
     per = Perception(posture, centre=centre, ranker=ranker, pixels=load_pixel_model(args.pixels))
     gestures = None  # made on the first frame with a world pose (the arm angles need it)
     node = None
@@ -193,10 +192,7 @@ def add_perception_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-ranker", action="store_true",
                    help="pick the hands by the tracker's fixed rules instead (ends of the body "
                         "first, then by size and distance along the body)")
-    p.add_argument("--pixels", default="default", metavar="MODEL",
-                   help="the hand-pixel forest that vetoes candidates it does not take for hands (feet, "
-                        "knees): `default` (the shipped one, learnt on real Kinect recordings and synthetic "
-                        "frames), `none`, or a file from `train hand-pixels`")
+    add_pixels_argument(p)
     p.add_argument("--no-gestures", action="store_true",
                    help="skip the dynamic gestures (particle-filter arm angles -> five-state "
                    "classifier -> GestureState; on by default for frames with a world pose)")

@@ -27,9 +27,8 @@ def recording(tmp_path_factory):
     for _ in range(4):
         rf = renderer.render(op, s.pose, rng=rng)
         frames.append(np.nan_to_num(rf.frame.depth, nan=0.0))
-        T_cw = np.linalg.inv(rf.frame.T_world_camera)
-        centres.append({side: (T_cw[:3, :3] @ t.centre + T_cw[:3, 3]) if rf.in_view(side)
-                        else np.full(3, np.nan) for side, t in rf.hands.items()})
+        centres.append({side: rf.frame.to_camera(t.centre) if rf.in_view(side) else np.full(3, np.nan)
+                        for side, t in rf.hands.items()})
     k = rf.frame.intrinsics
     path = tmp_path_factory.mktemp("rec") / "take1.npz"
     np.savez(path, depth=np.array(frames, np.float32), fx=k.fx, fy=k.fy, cx=k.cx, cy=k.cy,
