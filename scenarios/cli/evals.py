@@ -286,7 +286,7 @@ def _export_hand_crops(args: argparse.Namespace) -> int:
 
 
 def add_export_command(sub: argparse._SubParsersAction) -> None:
-    """`gesturearm export posture-data` and `export hand-crops`."""
+    """`gesturearm export posture-data`, `export hand-crops` and `export realsense`."""
     x = sub.add_parser("export", help="write datasets in the folder formats")
     xs = x.add_subparsers(dest="what", metavar="WHAT", required=True)
     p = xs.add_parser("posture-data", help="tracked synthetic hand crops as palm/ fist/ PNGs",
@@ -316,3 +316,7 @@ def add_export_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--kind", default="depth", choices=["depth", "amplitude"])
     add_pixels_argument(p)
     p.set_defaults(func=_export_hand_crops)
+
+    from scenarios.cli.camera import add_export_realsense
+
+    add_export_realsense(xs)

@@ -20,6 +20,7 @@ def _perception(args: argparse.Namespace) -> int:
     from perception.posture.classifier import PostureClassifier
 
     frames = _frames(args)
+    camera = args.source.startswith("realsense")
     posture = (PostureClassifier.load(Path(args.posture_model)) if args.posture_model else None)
     if posture is None and not args.no_posture:
         from perception.training.defaults import default_posture_model
@@ -57,8 +58,8 @@ def _perception(args: argparse.Namespace) -> int:
         for i, frame in enumerate(frames):
             if args.realtime:
                 due = t_start + i / args.fps
-                while (w := due - time.perf_counter()) > 0:
-                    time.sleep(w)
+                while not camera and (w := due - time.perf_counter()) > 0:
+                    time.sleep(w)  # a RealSense source is paced by the camera or the SDK
                 frame.stamp_ns = time.time_ns()
             res = per.process(frame)
             totals.append(res.stage_ms["total"])
@@ -100,9 +101,10 @@ def _perception(args: argparse.Namespace) -> int:
             node.close()
     skipped = getattr(frames, "skipped", 0)
     summary = {"frames": n, "frames_with_a_hand": detected, "skipped_frames": skipped,
+               "dropped_frames": getattr(frames, "dropped", 0),
                "ms_per_frame": {"p50": round(float(np.median(totals)), 2) if totals else None,
                                 "p99": round(float(np.percentile(totals, 99)), 2) if totals else None}}
-    if skipped:
+    if getattr(frames, "errors", None):
         summary["errors"] = frames.errors[:5]
     print(json.dumps(summary))
     return 0
@@ -122,9 +124,32 @@ def _frames(args: argparse.Namespace):
         if args.frames:
             src.files = src.files[: args.frames]
         return src
+    if kind == "realsense":
+        from perception.sources.realsense import RealSenseSource
+
+        return RealSenseSource(arg, fps=args.fps, realtime=args.realtime,
+                               T_world_camera=_camera_pose(args.camera_pose),
+                               max_frames=args.frames)
     if kind == "synthetic" and arg in ("teleop", ""):
         return _synthetic_teleop(args)
-    raise GesturearmError(f"--source must be synthetic:teleop or recorded:DIR, got {args.source!r}")
+    raise GesturearmError("--source must be synthetic:teleop, recorded:DIR, realsense, "
+                          f"realsense:SERIAL or realsense:FILE.db3, got {args.source!r}")
+
+
+def _camera_pose(path: str | None):
+    """T_world_camera from a JSON file {"T_world_camera": 4x4}, or None."""
+    if not path:
+        return None
+    import numpy as np
+
+    try:
+        T = np.asarray(json.loads(Path(path).read_text())["T_world_camera"], dtype=float)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise GesturearmError(f"--camera-pose {path}: need a JSON file with 'T_world_camera' "
+                              f"(4x4 numbers): {exc}") from exc
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise GesturearmError(f"--camera-pose {path}: T_world_camera must be 4x4 finite numbers")
+    return T
 
 
 class _Synthetic:
@@ -171,7 +196,13 @@ def add_perception_command(sub: argparse._SubParsersAction) -> None:
                        "frame (--dump). Recorded folders hold 16-bit PNGs and a camera.json "
                        "{fx, fy, cx, cy, depth_unit_m[, T_world_camera]}.")
     p.add_argument("--source", default="synthetic:teleop",
-                   help="synthetic:teleop (default) or recorded:DIR (PNG16 folder or .npz)")
+                   help="synthetic:teleop (default), recorded:DIR (PNG16 folder or .npz), "
+                        "realsense (the first RealSense camera connected), realsense:SERIAL, or "
+                        "realsense:FILE (a .db3/.bag recording of one; see `export realsense`)")
+    p.add_argument("--camera-pose", default=None,
+                   help="realsense: a JSON file {\"T_world_camera\": 4x4} placing the camera in "
+                        "the world (x forward, z up, robot base); without it hands are in the "
+                        "camera frame and the dynamic gestures are off")
     p.add_argument("--frames", type=int, default=0, help="stop after N frames (0: all / 300)")
     p.add_argument("--fps", type=float, default=30.0, help="camera rate (default: 30)")
     p.add_argument("--resolution", default="224x171", choices=["224x171", "320x240", "640x480"])
