@@ -84,13 +84,11 @@ def _perception(args: argparse.Namespace) -> int:
             if dump is not None:
                 dump.write(json.dumps(dump_line(i, res, frame)) + "\n")
             if args.video:
-                import cv2
-
                 img = draw_result(frame, res, 2)
                 if writer is None:
-                    Path(args.video).parent.mkdir(parents=True, exist_ok=True)
-                    writer = cv2.VideoWriter(str(args.video), cv2.VideoWriter_fourcc(*"mp4v"),
-                                             args.fps, (img.shape[1], img.shape[0]))
+                    from scenarios.video import H264Writer
+
+                    writer = H264Writer(args.video, args.fps)
                 writer.write(img)
     finally:
         if dump is not None:

@@ -138,8 +138,9 @@ def _video_frame(writer, path: Path, frame, res, world, fps, caption: str = ""):
     right = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR) if rgb is not None else np.zeros_like(left)
     img = np.hstack([left, right])
     if writer is None:
-        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps,
-                                 (img.shape[1], img.shape[0]))
+        from scenarios.video import H264Writer
+
+        writer = H264Writer(path, fps)
     writer.write(img)
     return writer
 

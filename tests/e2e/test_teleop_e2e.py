@@ -89,3 +89,8 @@ def test_video_shows_the_depth_image_beside_the_arm(tmp_path, posture_model, fiv
     cap.release()
     # the 224x171 depth image drawn at x2, and the rendered arm beside it
     assert n == 30 and shape[0] == 2 * 171 and shape[1] > 2 * 224 + 300
+    # H.264 in yuv420p, as browsers, GitHub and Foxglove play it (ffmpeg's own probe)
+    import imageio_ffmpeg
+
+    meta = next(imageio_ffmpeg.read_frames(str(tmp_path / "teleop.mp4")))
+    assert meta["codec"] == "h264" and meta["pix_fmt"].startswith("yuv420p")
