@@ -36,6 +36,12 @@ class Keys:
         """GestureState key of one side."""
         return f"{self._base}/perception/gesture/{side}"
 
+    def view(self, name: str) -> str:
+        """Topic of a Foxglove view (`image`, `hands`, `arm`, `tf`, ...): in recordings and the
+        live server only, never put on Zenoh.
+        """
+        return f"{self._base}/view/{name}"
+
     def alive(self, node: str) -> str:
         """Liveliness token key of one node."""
         return f"{self._base}/alive/{node}"

@@ -4,11 +4,16 @@ The recorder writes each sample as it arrived (payload bytes unchanged, log
 time = receive time in ns) on a channel per key, with the message's JSON
 Schema (`encoding="jsonschema"`, `message_encoding="json"`), so Foxglove
 opens the file. Payloads that do not decode are kept too, on a schemaless
-channel, and counted: nothing received is lost. Liveliness changes of the
-cell's nodes go to `gesturearm/<cell>/alive/<node>` as `Liveliness` records.
+channel of their own, `<key>/_invalid` (encoding `x-gesturearm-invalid`), and
+counted: nothing received is lost, and no topic mixes two encodings. Liveliness
+changes of the cell's nodes go to `gesturearm/<cell>/alive/<node>` as
+`Liveliness` records. Foxglove's well-known schemas (`view`: images, 3D scenes,
+transforms of `bridge.foxglove.views`) go beside them, protobuf-encoded with the
+SDK's own schemas, on topics of their own.
 
-The replayer publishes the payloads again on their keys with the original
-spacing (`rate=1.0`), scaled (`rate=2.0` is twice as fast) or as fast as
+The replayer publishes the payloads again on their keys (an invalid one on
+the key it came on; the Foxglove views are left out: they are drawn from the
+messages) with the original spacing (`rate=1.0`), scaled (`rate=2.0` is twice as fast) or as fast as
 possible (`rate=None`), and re-declares the recorded liveliness tokens, so a
 controller sees a perception node appear and die as it did live.
 """
@@ -31,7 +36,9 @@ from bridge.jsonschema import LIVELINESS_SCHEMA, schema_for
 from bridge.messages import MESSAGE_TYPES, InvalidMessage, decode
 from bridge.transport import Node
 
-INVALID_CHANNEL_ENCODING = "application/octet-stream"
+INVALID_CHANNEL_ENCODING = "x-gesturearm-invalid"
+INVALID_SUFFIX = "/_invalid"
+VIEW_PREFIX = "foxglove."  # schema names of the views
 
 
 class RecordingError(GesturearmError):
@@ -45,7 +52,7 @@ class Record:
     key: str
     log_time_ns: int
     payload: bytes
-    schema: str  # message type, "Liveliness", or "" for a payload that did not decode
+    schema: str  # message type, "Liveliness", a "foxglove.*" view, or "" for a payload that did not decode
 
 
 class Recorder:
@@ -83,11 +90,40 @@ class Recorder:
         ch = self._channels.get((key, schema))
         if ch is None:
             ch = self._writer.register_channel(
-                topic=key, message_encoding="json" if schema else INVALID_CHANNEL_ENCODING,
+                topic=key if schema else key + INVALID_SUFFIX,
+                message_encoding="json" if schema else INVALID_CHANNEL_ENCODING,
                 schema_id=self._schema_id(schema),
             )
             self._channels[(key, schema)] = ch
         return ch
+
+    def view(self, topic: str, msg, log_time_ns: int) -> None:
+        """Record a Foxglove message (`foxglove.messages.*`) on `topic`, protobuf-encoded."""
+        schema = msg.get_schema()
+        data = msg.encode()
+        with self._lock:
+            if self._closed:
+                return
+            ch = self._channels.get((topic, schema.name))
+            if ch is None:
+                if schema.name not in self._schemas:
+                    self._schemas[schema.name] = self._writer.register_schema(
+                        name=schema.name, encoding=schema.encoding, data=bytes(schema.data))
+                ch = self._writer.register_channel(topic=topic, message_encoding="protobuf",
+                                                   schema_id=self._schemas[schema.name])
+                self._channels[(topic, schema.name)] = ch
+            self._seq[ch] += 1
+            self._writer.add_message(channel_id=ch, log_time=log_time_ns, data=data,
+                                     publish_time=log_time_ns, sequence=self._seq[ch])
+            self.counts["view"] += 1
+
+    def message(self, key: str, payload: bytes, type_name: str, log_time_ns: int) -> None:
+        """Record one of the cell's messages whose type is known (no decoding again)."""
+        self._write(key, payload, log_time_ns, type_name)
+
+    def invalid(self, key: str, payload: bytes, log_time_ns: int) -> None:
+        """Record a payload received on `key` that did not decode (on `<key>/_invalid`)."""
+        self._write(key, payload, log_time_ns, "")
 
     def write(self, key: str, payload: bytes, log_time_ns: int) -> None:
         """Record one sample (any bytes); its schema is the message type it decodes to."""
@@ -112,9 +148,12 @@ class Recorder:
                                      publish_time=log_time_ns, sequence=self._seq[ch])
             self.counts[schema or "invalid"] += 1
 
-    def attach(self, node: Node) -> None:
-        """Record every sample and liveliness change of `node`'s cell from now on."""
-        node.subscribe_raw(node.keys.all, self.write)
+    def attach(self, node: Node, messages: bool = True) -> None:
+        """Record every liveliness change of `node`'s cell from now on, and every sample
+        (`messages=False`: a CellView feeds them, with its views).
+        """
+        if messages:
+            node.subscribe_raw(node.keys.all, self.write)
         prefix = node.keys.alive("")
 
         def on_alive(key: str, alive: bool) -> None:
@@ -147,7 +186,10 @@ def read_records(path: Path) -> Iterator[Record]:
         try:
             reader = make_reader(f)
             for schema, channel, message in reader.iter_messages(log_time_order=True):
-                yield Record(channel.topic, message.log_time, bytes(message.data),
+                topic = channel.topic
+                if schema is None and topic.endswith(INVALID_SUFFIX):
+                    topic = topic[: -len(INVALID_SUFFIX)]  # the key it came on
+                yield Record(topic, message.log_time, bytes(message.data),
                              schema.name if schema is not None else "")
         except RecordingError:
             raise
@@ -190,6 +232,9 @@ def replay(path: Path, node: Node, rate: float | None = 1.0,
                 elif not state["alive"] and rec.key in tokens:
                     tokens.pop(rec.key).undeclare()  # type: ignore[attr-defined]
                 counts["liveliness"] += 1
+                continue
+            if rec.schema.startswith(VIEW_PREFIX):
+                counts["view"] += 1  # drawn from the messages, not a message of the cell
                 continue
             node.put_raw(rec.key, rec.payload)
             counts[rec.schema or "invalid"] += 1

@@ -21,7 +21,7 @@ import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -129,6 +129,8 @@ class ControllerNode:
         self._last_status: tuple[str, bool] | None = None
         self._q_cmd = np.array(q0, dtype=float)  # newest commanded joint positions
         self.measure_latency = False  # set by run_realtime (stamps and clock are comparable)
+        # called with each RobotState as it is published (also without Zenoh): a viewer's hook
+        self.on_state: Callable[[RobotState], None] | None = None
         self.node = node
         self.keys = node.keys if node is not None else Keys(transport.cell if transport else "default")
         self._own_node = False
@@ -254,7 +256,8 @@ class ControllerNode:
             self.trajectory.append(np.append(tick.q, tick.finger))
             self.ticks_log.append(TickRecord(now_ns, tick.dq.copy(), tick.ddq.copy(), int(tick.status),
                                    self.policy.engaged))
-        if self.node is not None and self.ticks % self.config.state_period_ticks == 0:
+        if (self.node is not None or self.on_state is not None) and \
+                self.ticks % self.config.state_period_ticks == 0:
             self._publish_state(now_ns, tick, status)
         self.ticks += 1
         return tick
@@ -275,6 +278,13 @@ class ControllerNode:
             tcp_orientation=quat_xyzw_from_matrix(tcp.rotation), gripper=float(np.clip(tick.finger, 0, 0.2)),
             mode=tick.mode.value, status=status, perception_stamp_ns=self._perception_stamp,
         )
+        if self.on_state is not None:
+            try:
+                self.on_state(msg)
+            except Exception as exc:  # noqa: BLE001 - a viewer's hiccup must not stop control
+                log.warning("RobotState not shown: %s", exc)
+        if self.node is None:
+            return
         try:
             self.node.publish(self.node.keys.robot_state, msg)
         except Exception as exc:  # noqa: BLE001 - a publishing hiccup must not stop control

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from bridge.errors import GesturearmError
 from bridge.transport import add_transport_args, transport_from_args
+from scenarios.cellview import add_view_arguments, open_views
 
 
 def _stop_event() -> threading.Event:
@@ -35,7 +36,16 @@ def _record(args: argparse.Namespace) -> int:
 
     stop = _stop_event()
     with Node("recorder", transport_from_args(args)) as node, Recorder(Path(args.out)) as rec:
-        rec.attach(node)
+        if args.no_views:
+            rec.attach(node)
+        else:  # the messages as received, and Foxglove's views of them beside
+            from robot.link_frames import LinkFrames
+            from robot.safety import Workspace
+            from scenarios.cellview import CellView
+
+            CellView([rec], node.keys, links=LinkFrames(), workspace=(Workspace().lo, Workspace().hi)
+                     ).attach(node)
+            rec.attach(node, messages=False)
         print(f"recording {node.keys.all} to {args.out}"
               + (f" for {args.duration} s" if args.duration else " (Ctrl-C to stop)"), flush=True)
         t_end = None if args.duration is None else time.monotonic() + args.duration
@@ -99,9 +109,18 @@ def _controller(args: argparse.Namespace) -> int:
     world = None if args.no_sim else SimWorld()
     try:
         with ControllerNode(cfg, transport=transport_from_args(args), world=world) as node:
+            ws = cfg.controller.safety.workspace
+            view, sinks = open_views(node.keys, None, args.foxglove, arm=node.arm, workspace=(ws.lo, ws.hi))
+            if view:  # its own RobotStates from the tick (queued), the rest off the wire
+                node.on_state = lambda msg: view.post(node.keys.robot_state, msg, time.time_ns())
+                view.attach(node.node, skip=(node.keys.robot_state,))
             print(f"controller running ({'no sim' if world is None else 'PyBullet DIRECT'}), "
                   f"following the {args.side} hand", flush=True)
-            node.run_realtime(args.duration, stop)
+            try:
+                node.run_realtime(args.duration, stop)
+            finally:
+                for sink in sinks:
+                    sink.close()
             summary = {
                 "ticks": node.ticks, "hand_states": node.hand_inbox.accepted,
                 "dropped": dict(node.hand_inbox.dropped), "superseded": node.superseded,
@@ -141,10 +160,13 @@ def add_bridge_commands(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_router)
 
     p = sub.add_parser("record", help="record every gesturearm/<cell>/** message to MCAP",
-                       description="Writes each sample as received, with its JSON schema (opens "
-                       "in Foxglove), invalid payloads kept on a schemaless channel, and the "
-                       "liveliness changes of the cell's nodes.")
+                       description="Writes each sample as received, with its JSON schema, invalid "
+                       "payloads kept on a schemaless channel of their own (<key>/_invalid), the "
+                       "liveliness changes of the cell's nodes, and Foxglove's views of the "
+                       "messages (gesturearm/<cell>/view/...: hands and arm in 3D, the arm's "
+                       "frames), so Foxglove's 3D panel shows the cell.")
     p.add_argument("--out", required=True, help="output .mcap file")
+    p.add_argument("--no-views", action="store_true", help="only the messages, no Foxglove views")
     p.add_argument("--duration", type=float, default=None, help="stop after S seconds")
     add_transport_args(p)
     p.set_defaults(func=_record)
@@ -152,7 +174,9 @@ def add_bridge_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("replay", help="publish a recording again",
                        description="Publishes the recorded payloads on their keys with the "
                        "recorded timing (--rate 1.0), scaled (2.0 = twice as fast) or as fast as "
-                       "possible (--rate max), and re-declares the recorded liveliness tokens.")
+                       "possible (--rate max), and re-declares the recorded liveliness tokens. "
+                       "Invalid payloads go out again on the key they came on; the Foxglove "
+                       "views are not replayed (a recorder draws them anew).")
     p.add_argument("file", help="an .mcap file written by `gesturearm record`")
     p.add_argument("--rate", default="1.0", help="1.0 (recorded timing), a factor, or max")
     p.add_argument("--wait", type=float, default=5.0,
@@ -181,5 +205,6 @@ def add_bridge_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--side", choices=["left", "right"], default="right", help="steering hand")
     p.add_argument("--no-sim", action="store_true", help="no PyBullet world (commands only)")
     p.add_argument("--summary", default=None, help="write a JSON summary (status log) here")
+    add_view_arguments(p, mcap=False)
     add_transport_args(p)
     p.set_defaults(func=_controller)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from bridge.errors import GesturearmError
 from bridge.transport import add_transport_args, transport_from_args
+from scenarios.cellview import add_view_arguments
 from scenarios.cli.evals import add_pixels_argument, load_pixel_model
 
 
@@ -50,6 +51,11 @@ def _perception(args: argparse.Namespace) -> int:
         if args.wait_subscriber:
             node.wait_for_subscriber(node.keys.hand("right"), args.wait_subscriber)
         print("perception publishing", flush=True)
+    from bridge.keys import Keys
+    from scenarios.cellview import open_views
+
+    keys = node.keys if node is not None else Keys(args.cell)
+    view, sinks = open_views(keys, args.mcap, args.foxglove, args.mcap_depth)
     dump = open(args.dump, "w") if args.dump else None  # noqa: SIM115 - closed below
     writer = None
     totals, detected, n = [], 0, 0
@@ -65,9 +71,12 @@ def _perception(args: argparse.Namespace) -> int:
             totals.append(res.stage_ms["total"])
             n += 1
             detected += any(h.detected for h in res.hands.values())
-            if node is not None:
+            view.on_frame(frame, res, frame.stamp_ns)
+            if node is not None or view:
                 for msg in per.to_hand_states(res, "world" if frame.frame_id != "camera" else "camera"):
-                    node.publish(node.keys.hand(msg.side), msg)
+                    if node is not None:
+                        node.publish(keys.hand(msg.side), msg)
+                    view.on_message(keys.hand(msg.side), msg, frame.stamp_ns)
             if gestures is None and not args.no_gestures and frame.frame_id != "camera":
                 from perception.gestures.arm_gestures import ArmGestures
                 from perception.training.defaults import default_five_state_model
@@ -78,9 +87,10 @@ def _perception(args: argparse.Namespace) -> int:
                 g = gestures.update(frame, res.head_world, {s: h.p_world if h.detected else None
                                                             for s, h in res.hands.items()})
                 totals[-1] += (time.perf_counter() - t_g) * 1e3  # part of perception's cost
-                if node is not None:
-                    for msg in gestures.messages(g, frame.stamp_ns):
-                        node.publish(node.keys.gesture(msg.side), msg)
+                for msg in gestures.messages(g, frame.stamp_ns) if node is not None or view else ():
+                    if node is not None:
+                        node.publish(keys.gesture(msg.side), msg)
+                    view.on_message(keys.gesture(msg.side), msg, frame.stamp_ns)
             if dump is not None:
                 dump.write(json.dumps(dump_line(i, res, frame)) + "\n")
             if args.video:
@@ -97,6 +107,8 @@ def _perception(args: argparse.Namespace) -> int:
             writer.release()
         if node is not None:
             node.close()
+        for sink in sinks:
+            sink.close()
     skipped = getattr(frames, "skipped", 0)
     summary = {"frames": n, "frames_with_a_hand": detected, "skipped_frames": skipped,
                "dropped_frames": getattr(frames, "dropped", 0),
@@ -227,6 +239,10 @@ def add_perception_command(sub: argparse._SubParsersAction) -> None:
                    "classifier -> GestureState; on by default for frames with a world pose)")
     p.add_argument("--video", default=None, help="write an MP4 of the tracked hands")
     p.add_argument("--dump", default=None, help="write one JSON line per frame")
+    p.add_argument("--mcap", default=None, metavar="F.mcap",
+                   help="record the HandStates and GestureStates with Foxglove's views of them (the "
+                        "depth image with the hands drawn, the hands in 3D) into an MCAP file")
+    add_view_arguments(p)
     p.add_argument("--publish", action="store_true",
                    help="publish HandStates (and GestureStates) over Zenoh")
     p.add_argument("--wait-subscriber", type=float, default=0.0,

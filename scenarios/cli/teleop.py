@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from scenarios.cellview import add_view_arguments
+
 
 def _teleop(args: argparse.Namespace) -> int:
     if args.realtime:
@@ -34,5 +36,10 @@ def add_teleop_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=None, help="seconds (default: the 36 s script)")
     p.add_argument("--out", default="out/teleop", help="output folder (default: %(default)s)")
     p.add_argument("--realtime", action="store_true", help="separate processes, wall clock, Zenoh")
-    p.add_argument("--video", action="store_true", help="also write teleop.mp4")
+    p.add_argument("--video", action="store_true",
+                   help="also write teleop.mp4 (H.264: the depth image with the hands beside the arm)")
+    p.add_argument("--mcap", action="store_true",
+                   help="also write teleop.mcap: every message as JSON beside Foxglove's own schemas "
+                        "(depth image with hands, hands and arm in 3D, the arm's frames); lockstep")
+    add_view_arguments(p)
     p.set_defaults(func=_teleop)

@@ -25,6 +25,7 @@ import numpy as np
 from bridge.transport import TransportConfig, free_tcp_port
 from robot.node import ControllerNode, ControllerNodeConfig
 from robot.sim import SimWorld
+from scenarios.cellview import open_views
 from scenarios.paths import PROJECT_ROOT
 from scenarios.teleop import script
 
@@ -39,8 +40,14 @@ def _spawn_perception(port: int, start_s: float, duration_s: float, model: str) 
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None) -> dict:
-    """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits)."""
+def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=None, mcap: bool = False,
+                 foxglove_port: int | None = None) -> dict:
+    """A wall-clock session; returns and writes metrics (latency, stops, statuses, limits).
+
+    `mcap` / `foxglove_port`: the messages on the wire and the arm's views, recorded into
+    teleop.mcap / served live (the depth images stay in the perception process: its own
+    `--foxglove` shows them).
+    """
     from perception.training.defaults import (
         default_candidate_model,
         default_centre_model,
@@ -68,6 +75,12 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     procs = [first]
     try:
         with ControllerNode(cfg, transport=transport, world=world) as node:
+            ws = cfg.controller.safety.workspace
+            view, sinks = open_views(node.keys, str(out_dir / "teleop.mcap") if mcap else None,
+                                     foxglove_port, arm=node.arm, workspace=(ws.lo, ws.hi))
+            if view:
+                node.on_state = lambda msg: view.post(node.keys.robot_state, msg, time.time_ns())
+                view.attach(node.node, skip=(node.keys.robot_state,))
             # the clock starts with perception's frames: it says so once this node has
             # subscribed, after its own start-up (imports, models), which takes seconds
             first.stdout.readline()  # "perception publishing"
@@ -85,6 +98,8 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
                 procs.append(_spawn_perception(port, down1, duration_s - down1, model))
             th.join()
     finally:
+        for sink in locals().get("sinks", ()):
+            sink.close()
         for p in procs:
             if p.poll() is None:
                 p.kill()
@@ -159,7 +174,7 @@ def main_realtime(args) -> int:
 
     cfg = TeleopRunConfig.from_toml(Path(args.config)) if args.config else TeleopRunConfig()
     duration = float(args.duration) if args.duration else cfg.duration_s
-    m = run_realtime(Path(args.out), duration, cfg)
+    m = run_realtime(Path(args.out), duration, cfg, mcap=args.mcap, foxglove_port=args.foxglove)
     print(json.dumps({k: m[k] for k in ("latency_ms", "stop_time_ms", "perception_restart",
                                         "hand_states", "dropped", "gesture_states",
                                         "gesture_moves")}, indent=1))

@@ -21,6 +21,7 @@ from perception.synthetic.scene import Camera, SceneConfig, SceneRenderer
 from perception.synthetic.scripts import OPERATOR_X, default_operator
 from robot.node import AliveChange, ControllerNode, ControllerNodeConfig
 from robot.sim import SimWorld
+from scenarios.cellview import open_views
 from scenarios.teleop import script
 from scenarios.teleop.config import TeleopRunConfig, controller_teleop_config
 from scenarios.teleop.metrics import teleop_metrics
@@ -28,8 +29,13 @@ from scenarios.teleop.report import report_md, write_plots
 
 
 def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
-                 posture=None, five_state=None) -> dict:
-    """One lockstep session; writes metrics.json, report.md and PNGs into out_dir."""
+                 posture=None, five_state=None, mcap: bool = False, mcap_depth: bool = False,
+                 foxglove_port: int | None = None) -> dict:
+    """One lockstep session; writes metrics.json, report.md and PNGs into out_dir.
+
+    `mcap`: also teleop.mcap (the messages and their Foxglove views, on the simulated
+    clock; `mcap_depth` adds the depth frames); `foxglove_port`: a live Foxglove server.
+    """
     from perception.training.defaults import (
         default_candidate_model,
         default_centre_model,
@@ -52,6 +58,10 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     world = SimWorld()
     node = ControllerNode(ControllerNodeConfig(teleop=controller_teleop_config(cfg)),
                           world=world, connect=False)
+    view, sinks = open_views(node.keys, str(out_dir / "teleop.mcap") if mcap else None, foxglove_port,
+                             mcap_depth, node.arm, _workspace(node))
+    if view:
+        node.on_state = lambda msg: view.on_message(node.keys.robot_state, msg, msg.stamp_ns)
     key = {s: node.keys.hand(s) for s in ("left", "right")}
     gkey = {s: node.keys.gesture(s) for s in ("left", "right")}
     frames_log, tcp_log = [], []
@@ -81,14 +91,19 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                 node.deliver(AliveChange(True), t_frame)
             rf = renderer.render(op, m.pose, t_frame, rng)
             res = per.process(rf.frame)
+            view.on_frame(rf.frame, res, t_frame)
             for msg in per.to_hand_states(res):
-                got = node.hand_inbox.offer(key[msg.side], encode(msg))
+                payload = encode(msg)
+                view.on_payload(key[msg.side], payload, t_frame)
+                got = node.hand_inbox.offer(key[msg.side], payload)
                 if got is not None:
                     node.deliver(got, t_frame)
             g = gestures.update(rf.frame, res.head_world,
                                 {s: h.p_world if h.detected else None for s, h in res.hands.items()})
             for msg in gestures.messages(g, rf.frame.stamp_ns):
-                got = node.gesture_inbox.offer(gkey[msg.side], encode(msg))
+                payload = encode(msg)
+                view.on_payload(gkey[msg.side], payload, t_frame)
+                got = node.gesture_inbox.offer(gkey[msg.side], payload)
                 if got is not None:
                     node.deliver(got, t_frame)
             right = res.hands["right"]
@@ -115,6 +130,8 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     finally:
         if writer is not None:
             writer.release()
+        for sink in sinks:
+            sink.close()
         world.close()
     metrics = teleop_metrics(node, frames_log, tcp_log, cfg)
     ref, ref_t = metrics.pop("_ref"), metrics.pop("_t")
@@ -122,6 +139,11 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     write_plots(out_dir, node, frames_log, tcp_log, metrics, cfg, ref, ref_t)
     (out_dir / "report.md").write_text(report_md(metrics, cfg))
     return metrics
+
+
+def _workspace(node):
+    ws = node.config.controller.safety.workspace
+    return ws.lo, ws.hi
 
 
 def _video_frame(writer, path: Path, frame, res, world, fps, caption: str = ""):
@@ -152,10 +174,11 @@ def main_lockstep(args) -> int:
     if args.duration:
         cfg.duration_s = float(args.duration)
     out = Path(args.out)
-    m = run_lockstep(cfg, out, video=args.video)
+    m = run_lockstep(cfg, out, video=args.video, mcap=args.mcap, mcap_depth=args.mcap_depth,
+                     foxglove_port=args.foxglove)
     print(json.dumps({k: m[k] for k in ("tracking_rms_mm", "lag_ms", "stop_time_ms",
                                         "limit_violations")}, indent=1))
-    print(f"wrote {out}/metrics.json, report.md, teleop.png" + (", teleop.mp4" if args.video else ""),
-          file=sys.stderr)
+    print(f"wrote {out}/metrics.json, report.md, teleop.png" + (", teleop.mp4" if args.video else "")
+          + (", teleop.mcap" if args.mcap else ""), file=sys.stderr)
     bad = sum(m["limit_violations"].values())
     return 0 if bad == 0 else 1

@@ -59,7 +59,7 @@ def test_a_short_realtime_run_with_separate_processes_reports_latency(tmp_path):
     # took most of a 5 s run, and the palm clutch had not engaged before it ended
     env = {**os.environ, "PYTHONPATH": ROOT}
     r = subprocess.run([sys.executable, "-m", "scenarios.cli", "teleop", "--realtime",
-                        "--duration", "10", "--out", str(tmp_path)], cwd=ROOT, env=env,
+                        "--duration", "10", "--out", str(tmp_path), "--mcap"], cwd=ROOT, env=env,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     import json
@@ -72,6 +72,14 @@ def test_a_short_realtime_run_with_separate_processes_reports_latency(tmp_path):
     assert m["hand_states"] > 100 and not m["dropped"]
     assert any(e["engaged"] for e in m["status_log"])
     assert json.loads((tmp_path / "metrics.json").read_text())["latency_ms"] == m["latency_ms"]
+    # the wire's messages and the arm's views, recorded by the controller's process
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "teleop.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts["gesturearm/teleop/perception/hand/right"] >= m["hand_states"] // 2
+    assert counts["gesturearm/teleop/robot/state"] > 100 and counts["gesturearm/teleop/view/tf"] > 10
 
 
 def test_video_shows_the_depth_image_beside_the_arm(tmp_path, posture_model, five_state_model):

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
 from perception.errors import PerceptionError
 from perception.sources.frame import DepthFrame, Intrinsics
@@ -107,9 +108,15 @@ def test_real_sr305_frames_through_the_sdk_give_the_same_hands_as_the_folder(tmp
     for name, source in (("realsense", f"realsense:{db3}"), ("folder", f"recorded:{SR305}")):
         out = tmp_path / f"{name}.jsonl"
         r = subprocess.run([*cli, "perception", "--source", source, "--sr305", "--no-gestures",
-                            "--dump", str(out)], capture_output=True, text=True, timeout=300)
+                            "--dump", str(out), "--mcap", str(tmp_path / f"{name}.mcap")],
+                           capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         dumps[name] = [json.loads(line) for line in out.read_text().splitlines()]
+    # what the camera saw, with the hands drawn, recorded for Foxglove: one image a frame
+    with open(tmp_path / "realsense.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts["gesturearm/default/view/image"] == 8
     assert len(dumps["realsense"]) == len(dumps["folder"]) == 8
     found = 0
     for a, b in zip(dumps["realsense"], dumps["folder"], strict=True):
