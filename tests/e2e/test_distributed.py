@@ -176,7 +176,9 @@ def test_record_and_replay_commands_round_trip_a_session(tmp_path):
         sent = int(out.split()[-1])
         rec_out, rec_err = rec.communicate(timeout=60)
         assert rec.returncode == 0, rec_err
-        assert json.loads(rec_out.splitlines()[-1])["records"]["HandState"] == sent
+        records = json.loads(rec_out.splitlines()[-1])["records"]
+        assert records["HandState"] == sent
+        assert records["view"] == sent  # each HandState redraws the hands for Foxglove
         got: list[int] = []
         inbox = Inbox(HandState)
         with Node("controller", TransportConfig(listen=[ep2], cell="rc")) as node:
