@@ -21,7 +21,8 @@ import threading
 import time
 from collections import Counter
 
-from bridge.messages import InvalidMessage, Message, decode
+from bridge.codec import decode
+from bridge.messages import InvalidMessage, Message
 
 log = logging.getLogger("gesturearm.bridge")
 

@@ -31,9 +31,10 @@ from pathlib import Path
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
+from bridge.codec import decode
 from bridge.errors import GesturearmError
 from bridge.jsonschema import LIVELINESS_SCHEMA, schema_for
-from bridge.messages import MESSAGE_TYPES, InvalidMessage, decode
+from bridge.messages import MESSAGE_TYPES, InvalidMessage
 from bridge.transport import Node
 
 INVALID_CHANNEL_ENCODING = "x-gesturearm-invalid"

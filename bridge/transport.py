@@ -21,6 +21,7 @@ from pathlib import Path
 
 import zenoh
 
+from bridge.codec import encode as fast_encode
 from bridge.errors import GesturearmError
 from bridge.inbox import Inbox
 from bridge.keys import Keys
@@ -128,13 +129,16 @@ class Node:
             self._publishers[(key, express)] = pub
         return pub
 
-    def publish(self, key: str, msg: Message, express: bool = True) -> None:
-        """Encode (and so validate) `msg` and put it on `key`.
+    def publish(self, key: str, msg: Message, express: bool = True, check: bool = False) -> None:
+        """Encode `msg` and put it on `key`.
 
+        The node's own messages are not validated again (the receivers validate all they
+        take in); `check=True` runs the receivers' checks here first and raises
+        `InvalidMessage` instead of putting a message they would drop.
         `express=False` lets Zenoh batch samples: about 1.7x the throughput of a
         saturated link, at the cost of latency (bulk transfer, not control).
         """
-        self._publisher(key, express).put(encode(msg))
+        self._publisher(key, express).put(encode(msg) if check else fast_encode(msg))
 
     def put_raw(self, key: str, payload: bytes, express: bool = True) -> None:
         """Put raw bytes (replay, tests of the receiving side)."""

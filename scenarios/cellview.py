@@ -20,9 +20,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from bridge.codec import decode, encode
 from bridge.foxglove import views
 from bridge.keys import Keys
-from bridge.messages import HandState, InvalidMessage, RobotState, decode, encode
+from bridge.messages import HandState, InvalidMessage, RobotState
 
 log = logging.getLogger(__name__)
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge import codec
 from bridge.inbox import Inbox
 from bridge.messages import HandState, decode, encode
 from bridge.transport import Node, TransportConfig, free_tcp_port
@@ -127,15 +128,25 @@ def _stream(rate: float, n: int, timeout_s: float, router_port: int | None = Non
     }
 
 
-def _encode_decode(n: int) -> dict:
-    msg = HandState(time.time_ns(), 1, "right", True, (0.5, 0.0, 1.0), (0.0, 0.0, 0.0, 1.0),
-                    "palm", 0.9, 0.9)
+def _timed(fn, arg, n: int) -> dict:
     t = np.empty(n)
     for i in range(n):
         t0 = time.perf_counter()
-        decode(encode(msg))
+        fn(arg)
         t[i] = time.perf_counter() - t0
     return p50_p99(t * 1e6)
+
+
+def _encode_decode(n: int) -> dict:
+    """The wire's costs per HandState [us]: the codec the nodes use (encode unchecked at
+    the sender, decode validated at the receiver) beside the reference, checked both ways.
+    """
+    msg = HandState(time.time_ns(), 1, "right", True, (0.5, 0.0, 1.0), (0.0, 0.0, 0.0, 1.0),
+                    "palm", 0.9, 0.9)
+    payload = encode(msg)
+    return {"encode": _timed(codec.encode, msg, n), "decode_validate": _timed(codec.decode, payload, n),
+            "reference_encode_checked": _timed(encode, msg, n),
+            "reference_decode_validate": _timed(decode, payload, n)}
 
 
 def _liveliness(trials: int) -> dict:
@@ -194,6 +205,10 @@ def run(quick: bool = False) -> dict:
     }
 
 
+def _sum(a: dict, b: dict) -> dict:
+    return {"p50": round(a["p50"] + b["p50"], 2), "p99": round(a["p99"] + b["p99"], 2)}
+
+
 def _row(name: str, stats: dict, last: str = "p99") -> str:
     return f"| {name} | {stats['p50']} | {stats[last]} |"
 
@@ -206,7 +221,11 @@ def markdown(res: dict) -> str:
         "| --- | --- | --- |",
         _row("one-way latency at 30 Hz [us]", lat["hand_state_30hz"]),
         _row("one-way latency at 1 kHz [us]", lat["hand_state_1khz"]),
-        _row("encode + decode + validate [us]", res["encode_decode_us"]),
+        _row("encode at the sender [us]", res["encode_decode_us"]["encode"]),
+        _row("decode + validate at the receiver [us]", res["encode_decode_us"]["decode_validate"]),
+        _row("reference: encode checked + decode validated [us]",
+             _sum(res["encode_decode_us"]["reference_encode_checked"],
+                  res["encode_decode_us"]["reference_decode_validate"])),
         _row("liveliness loss after SIGKILL [ms]", res["liveliness_detect_ms"], "max"),
         _row("via router at 30 Hz [us]", rl["hand_state_30hz"]),
         _row("via router at 1 kHz [us]", rl["hand_state_1khz"]),
