@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -86,3 +87,13 @@ def five_state_model():
     from perception.training.defaults import default_five_state_model
 
     return default_five_state_model()
+
+
+def wait_until(cond, timeout_s: float = 10.0) -> bool:
+    """Poll `cond()` until it is true or `timeout_s` passes (bounded waits for network tests)."""
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True

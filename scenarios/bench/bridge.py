@@ -23,6 +23,7 @@ from bridge import codec
 from bridge.inbox import Inbox
 from bridge.messages import HandState, decode, encode
 from bridge.transport import Node, TransportConfig, free_tcp_port
+from scenarios.bench import interop
 from scenarios.paths import PROJECT_ROOT
 from scenarios.report import p50_p99, write_results
 
@@ -91,6 +92,12 @@ def _stream(rate: float, n: int, timeout_s: float, router_port: int | None = Non
     `express=False` lets Zenoh batch (bulk throughput).
     """
     proc, port = _spawn(rate, n, router_port, express)
+    return _receive(proc, port, n, timeout_s, router_port)
+
+
+def _receive(proc: subprocess.Popen, port: int, n: int, timeout_s: float,
+             router_port: int | None = None, after: threading.Event | None = None) -> dict:
+    """Start the publisher `proc` and receive its n HandStates (then wait for `after`)."""
     ep = f"tcp/127.0.0.1:{port}"
     sub_cfg = (TransportConfig(mode="client", connect=[ep], cell="bench") if router_port
                else TransportConfig(connect=[ep], cell="bench"))
@@ -116,6 +123,8 @@ def _stream(rate: float, n: int, timeout_s: float, router_port: int | None = Non
             proc.stdin.write("go\n")
             proc.stdin.flush()
             done.wait(timeout_s)
+            if after is not None:
+                after.wait(10.0)
     finally:
         proc.kill()
         proc.wait(timeout=10)
@@ -197,12 +206,22 @@ def run(quick: bool = False) -> dict:
         "latency_us_at_max_rate": rmax["latency_us"],
         "encode_decode_us": _encode_decode(2000 if quick else 20000),
         "liveliness_detect_ms": _liveliness(2 if quick else 5),
+        "mqtt": interop.mqtt_latency(_spawn, lambda proc, port, n, done: _receive(
+            proc, port, n, 30.0, after=done), 100 if quick else 500),
+        "cdr_encode_us": interop.cdr_encode_us(2000 if quick else 20000),
         "router_latency_us": {"hand_state_30hz": rr30["latency_us"],
                               "hand_state_1khz": rr1k["latency_us"],
                               "received": {"30hz": [rr30["received"], n30],
                                            "1khz": [rr1k["received"], n1k]},
                               "transport": "both ends Zenoh clients of `gesturearm router`"},
     }
+
+
+def _mqtt_rows(m: dict) -> list[str]:
+    if "skipped" in m:
+        return [f"| MQTT latency through a local broker | {m['skipped']} | |"]
+    return [_row(f"MQTT latency through a local broker ({m['broker']}), 100 Hz [us]", m["mqtt_latency_us"]),
+            _row("Zenoh latency at 100 Hz beside it [us]", m["zenoh_latency_us_beside"])]
 
 
 def _sum(a: dict, b: dict) -> dict:
@@ -229,6 +248,8 @@ def markdown(res: dict) -> str:
         _row("liveliness loss after SIGKILL [ms]", res["liveliness_detect_ms"], "max"),
         _row("via router at 30 Hz [us]", rl["hand_state_30hz"]),
         _row("via router at 1 kHz [us]", rl["hand_state_1khz"]),
+        *_mqtt_rows(res["mqtt"]),
+        _row("ROS 2 CDR encode, PoseStamped [us]", res["cdr_encode_us"]),
         f"| throughput, batched [msg/s] | {res['throughput_msgs_per_s']} | |",
         f"| throughput, express (latency path) [msg/s] | {res['throughput_express_msgs_per_s']} | |",
     ]) + "\n"

@@ -83,6 +83,7 @@ THROUGH_THE_COMMAND = {
     "perception.skeleton.model": "train / eval gestures (tests/perception/skeleton/test_folder.py)",
     "perception.training.warm_kernels": "models (make test's first step; tests/scenarios/test_cli.py)",
     "robot.compiled": "models (make test's first step)",
+    "scenarios.bench.interop": "bench bridge (tests/bridge/test_transport.py)",
     "scenarios.teleop.realtime": "teleop --realtime (tests/e2e/test_distributed.py)",
     "urdf.build_iiwa14": "runpy of the builder (tests/urdf/test_urdf.py)",
 }

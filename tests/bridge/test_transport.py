@@ -108,6 +108,9 @@ def test_bench_bridge_quick_run_writes_every_key(tmp_path):
     assert res["received"]["30hz"][0] == res["received"]["30hz"][1]  # nothing lost at 30 Hz
     assert res["liveliness_detect_ms"]["trials"] >= 1
     assert res["throughput_msgs_per_s"] > 0
+    # through the broker, every HandState the bridge forwarded arrived as valid protobuf
+    assert res["mqtt"]["received"][0] == res["mqtt"]["received"][1]
+    assert res["cdr_encode_us"]["p50"] > 0
 
 
 def test_a_json5_zenoh_config_file_is_applied_and_a_bad_one_is_named(tmp_path):
