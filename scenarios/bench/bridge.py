@@ -1,6 +1,7 @@
 """`gesturearm bench bridge`: one-way latency, throughput, encode/decode, liveliness.
 
-A publisher runs in a child process (loopback, explicit endpoint, peer mode);
+A publisher runs in a child process (loopback, explicit endpoint, peer mode; paced by
+sleeping to within 1 ms of each due time and spinning the rest);
 the receiver is this process. Latency is receive time minus the send stamp in
 the message (one machine, one clock), so it includes encode, Zenoh, decode
 and validation. Every loop is bounded in count and time.
@@ -46,8 +47,10 @@ with Node("bench_pub", cfg) as node:
     for i in range(1, n + 1):
         node.publish(key, HandState(time.time_ns(), i, "right", True, (0.5, 0.0, 1.0),
                                     (0.0, 0.0, 0.0, 1.0), "palm", 0.9, 0.9), express=express)
-        if period:
-            t_next += period
+        if period:  # sleep to within 1 ms of the due time, spin the rest (a spinning
+            t_next += period  # publisher would take a core from everything else)
+            if (wait := t_next - time.perf_counter()) > 0.002:
+                time.sleep(wait - 0.001)
             while time.perf_counter() < t_next:
                 pass
     print("done", flush=True)
@@ -146,6 +149,19 @@ def _timed(fn, arg, n: int) -> dict:
     return p50_p99(t * 1e6)
 
 
+def _with_top_level(res: dict) -> dict:
+    res["mqtt_latency_us"] = res["mqtt"].get("mqtt_latency_us")
+    return res
+
+
+def _median_run(results: list[dict]) -> dict:
+    """The run with the median throughput, and every run's throughput."""
+    ok = sorted((r for r in results if r["msgs_per_s"]), key=lambda r: r["msgs_per_s"])
+    best = dict(ok[len(ok) // 2] if ok else results[0])
+    best["runs"] = [r["msgs_per_s"] for r in results]
+    return best
+
+
 def _encode_decode(n: int) -> dict:
     """The wire's costs per HandState [us]: the codec the nodes use (encode unchecked at
     the sender, decode validated at the receiver) beside the reference, checked both ways.
@@ -184,8 +200,9 @@ def run(quick: bool = False) -> dict:
     n30, n1k, nmax = (60, 1000, 20000) if quick else (300, 5000, 100000)
     r30 = _stream(30.0, n30, 30.0)
     r1k = _stream(1000.0, n1k, 30.0)
-    rmax = _stream(0.0, nmax, 60.0)
-    rbulk = _stream(0.0, nmax, 60.0, express=False)
+    runs = 1 if quick else 3  # the VM's speed wanders: the median of three runs each
+    rmax = _median_run([_stream(0.0, nmax, 60.0) for _ in range(runs)])
+    rbulk = _median_run([_stream(0.0, nmax, 60.0, express=False) for _ in range(runs)])
     router, rport = _start_router()
     try:
         rr30 = _stream(30.0, n30, 30.0, rport)
@@ -193,15 +210,17 @@ def run(quick: bool = False) -> dict:
     finally:
         router.kill()
         router.wait(timeout=10)
-    return {
+    return _with_top_level({
         "transport": "peer to peer, tcp/127.0.0.1, express publishers, separate processes",
         "latency_us": {"hand_state_30hz": r30["latency_us"], "hand_state_1khz": r1k["latency_us"]},
         "received": {"30hz": [r30["received"], n30], "1khz": [r1k["received"], n1k],
                      "max_rate": [rmax["received"], nmax],
                      "max_rate_batched": [rbulk["received"], nmax]},
         "throughput_msgs_per_s": rbulk["msgs_per_s"],
+        "throughput_runs_msgs_per_s": {"batched": rbulk["runs"], "express": rmax["runs"]},
         "throughput_note": "batched publisher (express=False), as Zenoh's own throughput "
-                           "benchmark; every sample decoded and validated by the receiver",
+                           "benchmark; every sample decoded and validated by the receiver; "
+                           "median of the runs",
         "throughput_express_msgs_per_s": rmax["msgs_per_s"],
         "latency_us_at_max_rate": rmax["latency_us"],
         "encode_decode_us": _encode_decode(2000 if quick else 20000),
@@ -209,12 +228,13 @@ def run(quick: bool = False) -> dict:
         "mqtt": interop.mqtt_latency(_spawn, lambda proc, port, n, done: _receive(
             proc, port, n, 30.0, after=done), 100 if quick else 500),
         "cdr_encode_us": interop.cdr_encode_us(2000 if quick else 20000),
+        "mqtt_latency_us": None,  # filled below from "mqtt" (None: no broker here)
         "router_latency_us": {"hand_state_30hz": rr30["latency_us"],
                               "hand_state_1khz": rr1k["latency_us"],
                               "received": {"30hz": [rr30["received"], n30],
                                            "1khz": [rr1k["received"], n1k]},
                               "transport": "both ends Zenoh clients of `gesturearm router`"},
-    }
+    })
 
 
 def _mqtt_rows(m: dict) -> list[str]:
@@ -250,8 +270,10 @@ def markdown(res: dict) -> str:
         _row("via router at 1 kHz [us]", rl["hand_state_1khz"]),
         *_mqtt_rows(res["mqtt"]),
         _row("ROS 2 CDR encode, PoseStamped [us]", res["cdr_encode_us"]),
-        f"| throughput, batched [msg/s] | {res['throughput_msgs_per_s']} | |",
-        f"| throughput, express (latency path) [msg/s] | {res['throughput_express_msgs_per_s']} | |",
+        f"| throughput, batched [msg/s] (median; runs) | {res['throughput_msgs_per_s']} | "
+        f"{res['throughput_runs_msgs_per_s']['batched']} |",
+        f"| throughput, express (latency path) [msg/s] | {res['throughput_express_msgs_per_s']} | "
+        f"{res['throughput_runs_msgs_per_s']['express']} |",
     ]) + "\n"
 
 
