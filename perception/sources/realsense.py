@@ -109,7 +109,8 @@ class RealSenseSource:
             raise PerceptionError(f"RealSense {self.spec or 'camera'}: cannot start: {exc}") from exc
         dev = profile.get_device()
         if self.recording:
-            dev.as_playback().set_real_time(self.realtime)
+            self._playback = dev.as_playback()
+            self._playback.set_real_time(self.realtime)
         depth = [s for s in profile.get_streams() if s.stream_type() == rs.stream.depth]
         if not depth:
             self.close()
@@ -132,11 +133,19 @@ class RealSenseSource:
         self.shape = (int(k.height), int(k.width))
 
     def _next(self):
-        if self._queue is not None:
-            ok, frames = self._queue.try_wait_for_frame(self.timeout_ms)
-            return frames.as_frameset() if ok else None
-        ok, frames = self._pipe.try_wait_for_frames(self.timeout_ms)
-        return frames if ok else None
+        for _ in range(12 if self.recording else 1):  # a recording ends when its playback stops,
+            if self._queue is not None:  # not when a busy machine keeps a frame back a while
+                ok, frames = self._queue.try_wait_for_frame(self.timeout_ms)
+                frames = frames.as_frameset() if ok else None
+            else:
+                ok, frames = self._pipe.try_wait_for_frames(self.timeout_ms)
+            if ok:
+                return frames
+            if self.recording and self._playback.current_status() == self.rs.playback_status.stopped:
+                return None
+        if self.recording:
+            self.errors.append(f"the playback sent nothing for {12 * self.timeout_ms} ms; ended")
+        return None
 
     def __iter__(self) -> Iterator[DepthFrame]:
         rs = self.rs

@@ -95,16 +95,39 @@ def write_realsense(frames: Iterable[DepthFrame], path: Path, depth_unit_m: floa
                 t_wall0 = time.perf_counter() - stamp_ms / 1e3 if t_wall0 is None else t_wall0
                 time.sleep(max(0.0, t_wall0 + stamp_ms / 1e3 - time.perf_counter()))
             sensor.on_video_frame(_frame(rs, raw, depth.as_video_stream_profile(), n, stamp_ms))
+            sent = 1
             if ir is not None and frame.amplitude is not None:
                 amp = np.clip(np.nan_to_num(frame.amplitude), 0, 65535).astype(np.uint16)
                 sensor.on_video_frame(_frame(rs, amp, ir.as_video_stream_profile(), n, stamp_ms))
-            while queue.poll_for_frame():  # the recorder has them; the queue must not fill
-                pass
+                sent = 2
+            for _ in range(sent):  # through the recorder (it wraps the sensor) before the next
+                ok, _f = queue.try_wait_for_frame(10_000)
+                if not ok:
+                    raise PerceptionError(f"{path}: the SDK did not take frame {n} within 10 s")
     finally:
         sensor.stop()
         sensor.close()
         del recorder  # the file is finished when the recorder goes
+    written = recorded_depth_frames(path)
+    if written != n:
+        raise PerceptionError(f"{path}: the SDK's recorder wrote {written} of {n} depth frames")
     return n
+
+
+def recorded_depth_frames(path: Path) -> int:
+    """Depth images in a .db3 recording (the ROS 2 bag's messages table, read with sqlite)."""
+    import sqlite3
+
+    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        (count,) = con.execute(
+            "SELECT COUNT(*) FROM messages m JOIN topics t ON m.topic_id = t.id "
+            "WHERE t.name LIKE '%/Depth_0/image/data%'").fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise PerceptionError(f"{path}: not a RealSense .db3 recording: {exc}") from exc
+    finally:
+        con.close()
+    return int(count)
 
 
 def _chain(first: DepthFrame, rest):
