@@ -103,6 +103,11 @@ class RealSenseSource:
         self._pipe = rs.pipeline()
         self._queue = rs.frame_queue(1, keep_frames=True) if self.realtime else None
         try:
+            if self.recording:  # not real time from the first frame: set on the device the config
+                # resolves to, before start (set after it, a busy machine loses the frames the
+                # playback sent meanwhile at its recorded speed)
+                cfg.resolve(rs.pipeline_wrapper(self._pipe)).get_device().as_playback() \
+                    .set_real_time(self.realtime)
             profile = (self._pipe.start(cfg, self._queue) if self._queue is not None
                        else self._pipe.start(cfg))
         except RuntimeError as exc:
