@@ -38,7 +38,9 @@ STEP_EVENTS = ("", "step_done", "skipped", "out_of_order", "repeated", "rejected
 # take again, join, screw, put in the box (AssemblyStep.step_index indexes it)
 ASSEMBLY_TASK = ("G1", "G2", "G3", "G4", "G1", "G3", "G4", "G5")
 ROBOT_MODES = ("hold", "servo", "move", "follow", "home", "stop")
-COMMANDS = ("follow", "hold", "home", "stop")
+# an operator's commands: stop latches (no motion, no engaging) until resume, and then a
+# fresh engaging palm; hold lets go of the clutch and holds; home goes home
+COMMANDS = ("follow", "hold", "home", "stop", "resume")
 CELL_STATES = ("idle", "fetching", "paused")
 CELL_POLICIES = ("anticipative", "reactive")
 

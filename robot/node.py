@@ -131,6 +131,7 @@ class ControllerNode:
         self.measure_latency = False  # set by run_realtime (stamps and clock are comparable)
         # called with each RobotState as it is published (also without Zenoh): a viewer's hook
         self.on_state: Callable[[RobotState], None] | None = None
+        self.commands_log: list[tuple[int, str, str]] = []  # (rx_ns, command, source)
         self.node = node
         self.keys = node.keys if node is not None else Keys(transport.cell if transport else "default")
         self._own_node = False
@@ -189,8 +190,14 @@ class ControllerNode:
         elif isinstance(item, GestureState):
             self._apply(self.policy.on_gesture(item, self.arm.fk(self._q_cmd), rx_ns), 0)
         elif isinstance(item, RobotCommand):
+            self.commands_log.append((rx_ns, item.command, item.source))
+            if item.command == "home" and self.policy.stopped:
+                log.warning("'home' refused: stopped (send 'resume' first)")
+                return
             self._apply(self.policy.on_command(item.command), 0)
-            if item.command == "home":
+            if item.command == "stop":  # whatever moves (a follow, a pointing's move, home) halts
+                self._apply(Decision("hold"), 0)
+            elif item.command == "home":
                 self._apply(Decision("home"), 0)
         elif isinstance(item, AliveChange):
             if not item.alive:  # a restarted perception node counts its seq from 1 again

@@ -103,6 +103,7 @@ class TeleopPolicy:
     def __init__(self, config: TeleopConfig | None = None):
         self.config = config or TeleopConfig()
         self.engaged = False
+        self.stopped = False  # an operator's stop holds until 'resume'
         self.reason = "waiting_for_palm"  # why not engaged (or "engaged")
         self.last_rx_ns: int | None = None
         self.last_stamp_ns = 0
@@ -139,6 +140,8 @@ class TeleopPolicy:
         self.last_rx_ns, self.last_stamp_ns = rx_ns, msg.stamp_ns
         self._hand_seen = msg.detected and msg.tracking_confidence >= cfg.min_tracking_confidence
         self._seen_run = self._seen_run + 1 if self._hand_seen else 0
+        if self.stopped:  # latched by a stop: only 'resume' lets a hand act again
+            return NONE
         if not msg.detected or msg.tracking_confidence < cfg.min_tracking_confidence:
             return self._disengage("hand_lost")
         centre = np.asarray(msg.centre, dtype=float)
@@ -195,7 +198,8 @@ class TeleopPolicy:
             self._acted, self._spots = set(), []  # the stroke is over: the next one may act
         if spot is not None:
             self._spots = (self._spots + [spot])[-cfg.point_frames:]  # only the last ones count
-        if state in self._acted or self._g_count < cfg.gesture_frames or not self._hand_seen:
+        if self.stopped or state in self._acted or self._g_count < cfg.gesture_frames or \
+                not self._hand_seen:
             return NONE  # (a gesture is read off a hand in view, not off an arm alone)
         if state == "hello" and self._seen_run >= self._g_count:
             # a wave is deliberate, seen all along (not an arm coming back into view): it
@@ -242,8 +246,18 @@ class TeleopPolicy:
         return self._disengage("perception_lost")
 
     def on_command(self, command: str) -> Decision:
-        """A RobotCommand: 'hold'/'stop' disengage; 'follow' re-arms the palm counter."""
-        if command in ("hold", "stop", "home"):
+        """A RobotCommand: 'hold'/'home' disengage; 'stop' disengages and latches (no hand
+        or gesture acts) until 'resume', after which a fresh engaging palm is needed.
+        """
+        if command == "stop":
+            self.stopped = True
+            return self._disengage("command_stop")
+        if command == "resume":
+            if self.stopped:
+                self.stopped = False
+                self._disengage("waiting_for_palm")  # counts palms from here: a fresh one
+            return NONE
+        if command in ("hold", "home"):
             return self._disengage(f"command_{command}")
         return NONE
 
