@@ -33,3 +33,7 @@ class TrajectoryError(RobotError):
         self.result_name = name
         msg = f"Ruckig failed with result {code} ({name})"
         super().__init__(msg + (f": {detail}" if detail else ""))
+
+
+class ConfigError(RobotError):
+    """A settings file that cannot be used; the message names the file, the key and the range."""

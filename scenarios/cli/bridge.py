@@ -105,6 +105,10 @@ def _controller(args: argparse.Namespace) -> int:
     from robot.teleop import TeleopConfig
 
     cfg = ControllerNodeConfig(teleop=TeleopConfig(scale=args.scale, side=args.side))
+    if args.config:  # the file's settings over the flags' defaults
+        from robot.config_file import load_controller_config
+
+        cfg = load_controller_config(Path(args.config), cfg)
     stop = _stop_event()
     world = None if args.no_sim else SimWorld()
     try:
@@ -205,6 +209,10 @@ def add_bridge_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--side", choices=["left", "right"], default="right", help="steering hand")
     p.add_argument("--no-sim", action="store_true", help="no PyBullet world (commands only)")
     p.add_argument("--summary", default=None, help="write a JSON summary (status log) here")
+    p.add_argument("--config", default=None, metavar="F.toml",
+                   help="safety parameters: [safety] stale_timeout_s, min_singularity_scale, "
+                        "[safety.workspace] lo/hi, [safety.singularity] slow/halt, [proximity] slow_m, "
+                        "stop_m, arm_radius_m, v_full_mps, [teleop] scale, side (docs/safety.md)")
     add_view_arguments(p, mcap=False)
     add_transport_args(p)
     p.set_defaults(func=_controller)

@@ -4,7 +4,7 @@ settings they give.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 try:
@@ -34,6 +34,9 @@ class TeleopRunConfig:
     hello_action: str = "home"  # or "acknowledge"
     engage_frames: int = 6  # open palms held ...
     engage_dwell_m: float = 0.03  # ... within this of their mean to engage (0: frame to frame only)
+    # the controller's [safety] and [proximity] tables (robot/config_file.py), as in the file
+    controller_settings: dict = field(default_factory=dict)
+    source: str = "defaults"  # the file they came from
 
     def __post_init__(self) -> None:
         if self.hello_action not in ("home", "acknowledge"):
@@ -49,12 +52,26 @@ class TeleopRunConfig:
             data = tomllib.loads(Path(path).read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise GesturearmError(f"cannot read teleop config {path}: {exc}") from exc
-        known = {f.name for f in fields(cls)}
+        controller = {k: data.pop(k) for k in ("safety", "proximity") if k in data}
+        known = {f.name for f in fields(cls)} - {"controller_settings", "source"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise GesturearmError(f"{path}: unknown setting(s) {', '.join(unknown)}; "
-                                  f"known: {', '.join(sorted(known))}")
-        return cls(**data)
+                                  f"known: {', '.join(sorted(known))}, [safety], [proximity]")
+        cfg = cls(**data, controller_settings=controller, source=str(path))
+        controller_node_config(cfg)  # a bad [safety] or [proximity] fails here, named
+        return cfg
+
+
+def controller_node_config(cfg: TeleopRunConfig):
+    """The controller node's settings of a run: its teleop policy and the file's tables."""
+    from robot.config_file import apply_controller_settings
+    from robot.node import ControllerNodeConfig
+
+    base = ControllerNodeConfig(teleop=controller_teleop_config(cfg))
+    if not cfg.controller_settings:
+        return base
+    return apply_controller_settings(cfg.controller_settings, Path(cfg.source), base)
 
 
 def controller_teleop_config(cfg: TeleopRunConfig) -> TeleopConfig:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from bridge.transport import TransportConfig, free_tcp_port
-from robot.node import ControllerNode, ControllerNodeConfig
+from robot.node import ControllerNode
 from robot.sim import SimWorld
 from scenarios.cellview import open_views
 from scenarios.paths import PROJECT_ROOT
@@ -68,9 +68,9 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     # frames for the whole session: it is killed mid-stream at down0, as a crash would
     first = _spawn_perception(port, 0.0, duration_s, model)
     world = SimWorld()
-    from scenarios.teleop.config import TeleopRunConfig, controller_teleop_config
+    from scenarios.teleop.config import TeleopRunConfig, controller_node_config
 
-    cfg = ControllerNodeConfig(teleop=controller_teleop_config(run_cfg or TeleopRunConfig()))
+    cfg = controller_node_config(run_cfg or TeleopRunConfig())
     transport = TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="teleop")
     procs = [first]
     try:

@@ -19,11 +19,11 @@ from perception.pipeline import Perception
 from perception.synthetic.noise import TofNoise
 from perception.synthetic.scene import Camera, SceneConfig, SceneRenderer
 from perception.synthetic.scripts import OPERATOR_X, default_operator
-from robot.node import AliveChange, ControllerNode, ControllerNodeConfig
+from robot.node import AliveChange, ControllerNode
 from robot.sim import SimWorld
 from scenarios.cellview import open_views
 from scenarios.teleop import script
-from scenarios.teleop.config import TeleopRunConfig, controller_teleop_config
+from scenarios.teleop.config import TeleopRunConfig, controller_node_config
 from scenarios.teleop.metrics import teleop_metrics
 from scenarios.teleop.report import report_md, write_plots
 
@@ -56,8 +56,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     per = Perception(posture, centre=centre, ranker=ranker)
     gestures = ArmGestures(five_state)
     world = SimWorld()
-    node = ControllerNode(ControllerNodeConfig(teleop=controller_teleop_config(cfg)),
-                          world=world, connect=False)
+    node = ControllerNode(controller_node_config(cfg), world=world, connect=False)
     view, sinks = open_views(node.keys, str(out_dir / "teleop.mcap") if mcap else None, foxglove_port,
                              mcap_depth, node.arm, _workspace(node))
     if view:
