@@ -132,10 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     from scenarios.cli.bridge import add_bridge_commands
     from scenarios.cli.command import add_command_command
     from scenarios.cli.interop import add_interop_commands
+    from scenarios.cli.secure import add_secure_command
 
     add_bridge_commands(sub)
     add_interop_commands(sub)
     add_command_command(sub)
+    add_secure_command(sub)
 
     from scenarios.cli.evals import add_eval_train_commands, add_export_command
     from scenarios.cli.gestures import add_gesture_folder_commands
