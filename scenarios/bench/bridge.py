@@ -34,10 +34,11 @@ from bridge.messages import HandState
 from bridge.transport import Node, TransportConfig
 port, rate, n, router = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 express = sys.argv[5] == "1"
-ep = f"tcp/127.0.0.1:{port}"
+zconf = sys.argv[6] if len(sys.argv) > 6 and sys.argv[6] else None  # a secure cell's config: TLS
+ep = f"{'tls' if zconf else 'tcp'}/127.0.0.1:{port}"
 cfg = (TransportConfig(mode="client", connect=[ep], cell="bench") if router == "1"
-       else TransportConfig(listen=[ep], cell="bench"))
-with Node("bench_pub", cfg) as node:
+       else TransportConfig(listen=[ep], cell="bench", zenoh_config=zconf))
+with Node("perception" if zconf else "bench_pub", cfg) as node:
     print("ready", flush=True)
     sys.stdin.readline()
     key = node.keys.hand("right")
@@ -59,11 +60,11 @@ with Node("bench_pub", cfg) as node:
 
 
 def _spawn(rate: float, n: int, router_port: int | None = None,
-           express: bool = True) -> tuple[subprocess.Popen, int]:
+           express: bool = True, zenoh_config: str = "") -> tuple[subprocess.Popen, int]:
     port = router_port or free_tcp_port()
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(port), str(rate), str(n), "1" if router_port else "0",
-         "1" if express else "0"],
+         "1" if express else "0", zenoh_config],
         cwd=PROJECT_ROOT,
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(PROJECT_ROOT)},
@@ -99,11 +100,12 @@ def _stream(rate: float, n: int, timeout_s: float, router_port: int | None = Non
 
 
 def _receive(proc: subprocess.Popen, port: int, n: int, timeout_s: float,
-             router_port: int | None = None, after: threading.Event | None = None) -> dict:
+             router_port: int | None = None, after: threading.Event | None = None,
+             zenoh_config: str = "") -> dict:
     """Start the publisher `proc` and receive its n HandStates (then wait for `after`)."""
-    ep = f"tcp/127.0.0.1:{port}"
+    ep = f"{'tls' if zenoh_config else 'tcp'}/127.0.0.1:{port}"
     sub_cfg = (TransportConfig(mode="client", connect=[ep], cell="bench") if router_port
-               else TransportConfig(connect=[ep], cell="bench"))
+               else TransportConfig(connect=[ep], cell="bench", zenoh_config=zenoh_config or None))
     lat_us: list[float] = []
     times: list[int] = []
     done = threading.Event()
@@ -119,7 +121,8 @@ def _receive(proc: subprocess.Popen, port: int, n: int, timeout_s: float,
 
     try:
         with Node("bench_sub", sub_cfg) as node:
-            node.watch_alive("bench_pub", lambda up: alive.set() if up else None)
+            node.watch_alive("perception" if zenoh_config else "bench_pub",
+                             lambda up: alive.set() if up else None)
             node.subscribe(node.keys.hand("right"), inbox, on_msg)
             alive.wait(10.0)
             time.sleep(0.2)  # let the route settle before the first sample
@@ -152,6 +155,33 @@ def _timed(fn, arg, n: int) -> dict:
 def _with_top_level(res: dict) -> dict:
     res["mqtt_latency_us"] = res["mqtt"].get("mqtt_latency_us")
     return res
+
+
+def _tls(n30: int, n1k: int) -> dict:
+    """HandState latency over mutual TLS with access control (a `secure init` cell, the
+    perception role to the controller role), beside plain TCP measured just before.
+    """
+    import json
+    import tempfile
+
+    from bridge.secure import init_secure
+
+    with tempfile.TemporaryDirectory() as tmp:
+        init_secure(Path(tmp) / "cell", "bench")
+        confs = {}
+        for role in ("perception", "controller"):  # with the low-latency transport, as the TCP runs
+            c = json.loads((Path(tmp) / "cell" / f"{role}.json5").read_text())
+            c["transport"]["unicast"] = {"lowlatency": True, "qos": {"enabled": False}}
+            confs[role] = Path(tmp) / f"{role}.json5"
+            confs[role].write_text(json.dumps(c))
+        out = {}
+        for rate, n, name in ((30.0, n30, "hand_state_30hz"), (1000.0, n1k, "hand_state_1khz")):
+            proc, port = _spawn(rate, n, zenoh_config=str(confs["perception"]))
+            r = _receive(proc, port, n, 30.0, zenoh_config=str(confs["controller"]))
+            out[name] = r["latency_us"]
+            out[f"received_{name}"] = [r["received"], n]
+    out["transport"] = "tls/127.0.0.1, mutual TLS (EC P-256), access control on, low-latency transport"
+    return out
 
 
 def _median_run(results: list[dict]) -> dict:
@@ -200,6 +230,7 @@ def run(quick: bool = False) -> dict:
     n30, n1k, nmax = (60, 1000, 20000) if quick else (300, 5000, 100000)
     r30 = _stream(30.0, n30, 30.0)
     r1k = _stream(1000.0, n1k, 30.0)
+    tls = _tls(n30, n1k)  # side by side with the TCP runs just above
     runs = 1 if quick else 3  # the VM's speed wanders: the median of three runs each
     rmax = _median_run([_stream(0.0, nmax, 60.0) for _ in range(runs)])
     rbulk = _median_run([_stream(0.0, nmax, 60.0, express=False) for _ in range(runs)])
@@ -228,6 +259,7 @@ def run(quick: bool = False) -> dict:
         "mqtt": interop.mqtt_latency(_spawn, lambda proc, port, n, done: _receive(
             proc, port, n, 30.0, after=done), 100 if quick else 500),
         "cdr_encode_us": interop.cdr_encode_us(2000 if quick else 20000),
+        "tls_latency_us": tls,
         "mqtt_latency_us": None,  # filled below from "mqtt" (None: no broker here)
         "router_latency_us": {"hand_state_30hz": rr30["latency_us"],
                               "hand_state_1khz": rr1k["latency_us"],
@@ -260,6 +292,8 @@ def markdown(res: dict) -> str:
         "| --- | --- | --- |",
         _row("one-way latency at 30 Hz [us]", lat["hand_state_30hz"]),
         _row("one-way latency at 1 kHz [us]", lat["hand_state_1khz"]),
+        _row("over mutual TLS + access control, 30 Hz [us]", res["tls_latency_us"]["hand_state_30hz"]),
+        _row("over mutual TLS + access control, 1 kHz [us]", res["tls_latency_us"]["hand_state_1khz"]),
         _row("encode at the sender [us]", res["encode_decode_us"]["encode"]),
         _row("decode + validate at the receiver [us]", res["encode_decode_us"]["decode_validate"]),
         _row("reference: encode checked + decode validated [us]",

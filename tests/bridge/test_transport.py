@@ -111,6 +111,8 @@ def test_bench_bridge_quick_run_writes_every_key(tmp_path):
     # through the broker, every HandState the bridge forwarded arrived as valid protobuf
     assert res["mqtt"]["received"][0] == res["mqtt"]["received"][1]
     assert res["cdr_encode_us"]["p50"] > 0
+    tls = res["tls_latency_us"]  # a secure cell's perception and controller roles, mutual TLS
+    assert tls["received_hand_state_30hz"][0] == tls["received_hand_state_30hz"][1]
 
 
 def test_a_json5_zenoh_config_file_is_applied_and_a_bad_one_is_named(tmp_path):
