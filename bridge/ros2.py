@@ -87,7 +87,6 @@ class Ros2Bridge:
         self.cdr = RosCdr()
         self.counts: Counter[str] = Counter()
         self.dropped: Counter[str] = Counter()
-        self._seq = 0
 
     def key(self, name: str) -> str:
         """The Zenoh key of ROS 2 topic `/<prefix>/<name>`."""
@@ -132,7 +131,7 @@ class Ros2Bridge:
             self.dropped["command_unknown"] += 1
             log.warning("unknown command %r from ROS 2 (known: %s)", text[:40], ", ".join(COMMANDS))
             return
-        self._seq += 1
-        self.node.publish(self.keys.robot_command, RobotCommand(time.time_ns(), self._seq, text, "ros2"),
-                          check=True)
+        # seq from the clock, as `gesturearm command`'s: commands of both are newer than the last
+        self.node.publish(self.keys.robot_command,
+                          RobotCommand(time.time_ns(), time.time_ns() // 1000, text, "ros2"), check=True)
         self.counts["RobotCommand"] += 1

@@ -111,7 +111,9 @@ class ControllerNode:
             world.reset_arm(q0, cfg.controller.gripper_open)
         self.dt_ns = round(cfg.controller.dt_s * 1e9)
         self.hand_inbox = Inbox(HandState)
-        self.command_inbox = Inbox(RobotCommand)
+        # commands come from several senders (the CLI, the MQTT and ROS 2 bridges), each counting
+        # its own seq: a jump between them is no forgery
+        self.command_inbox = Inbox(RobotCommand, max_seq_jump=None)
         self.gesture_inbox = Inbox(GestureState)
         self._ack_until_ns: int | None = None  # the gripper's acknowledge, open until then
         self._queue: deque[tuple[int, object]] = deque()

@@ -15,7 +15,8 @@ from bridge.transport import add_transport_args, transport_from_args
 from scenarios.cellview import add_view_arguments, open_views
 
 
-def _stop_event() -> threading.Event:
+def stop_event() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (a command's clean end)."""
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -34,7 +35,7 @@ def _record(args: argparse.Namespace) -> int:
     from bridge.recording import Recorder
     from bridge.transport import Node
 
-    stop = _stop_event()
+    stop = stop_event()
     with Node("recorder", transport_from_args(args)) as node, Recorder(Path(args.out)) as rec:
         if args.no_views:
             rec.attach(node)
@@ -64,7 +65,7 @@ def _replay(args: argparse.Namespace) -> int:
                  None)
     if first is None:
         raise GesturearmError(f"{args.file} holds no message to replay")
-    stop = _stop_event()
+    stop = stop_event()
     with Node("replay", transport_from_args(args)) as node:
         if not node.wait_for_subscriber(first.key, args.wait):
             print(f"no subscriber on {first.key} after {args.wait} s; replaying anyway",
@@ -79,7 +80,7 @@ def _echo(args: argparse.Namespace) -> int:
     from bridge.messages import InvalidMessage, decode, to_dict
     from bridge.transport import Node
 
-    stop = _stop_event()
+    stop = stop_event()
     shown = [0]
 
     def show(key: str, payload: bytes, _t: int) -> None:
@@ -109,7 +110,7 @@ def _controller(args: argparse.Namespace) -> int:
         from robot.config_file import load_controller_config
 
         cfg = load_controller_config(Path(args.config), cfg)
-    stop = _stop_event()
+    stop = stop_event()
     world = None if args.no_sim else SimWorld()
     try:
         with ControllerNode(cfg, transport=transport_from_args(args), world=world) as node:

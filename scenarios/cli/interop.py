@@ -22,9 +22,9 @@ def _password(args: argparse.Namespace) -> str | None:
 
 def _run(args: argparse.Namespace, name: str, make) -> int:
     from bridge.transport import Node
-    from scenarios.cli.bridge import _stop_event
+    from scenarios.cli.bridge import stop_event
 
-    stop = _stop_event()
+    stop = stop_event()
     with Node(name, transport_from_args(args)) as node:
         bridge = make(node)
         try:

@@ -91,3 +91,19 @@ def test_a_stop_halts_a_move_that_is_not_a_follow():
     i_stop = np.searchsorted(t, t_stop)
     i_rest = i_stop + np.argmax(dq[i_stop:] <= 1e-3)
     assert (t[i_rest] - t_stop) / 1e6 < 500 and np.abs(tcp[i_rest:] - tcp[i_rest]).max() < 1e-4
+
+
+def test_commands_from_several_senders_each_with_its_own_seq_are_all_taken():
+    """The CLI numbers its commands by the clock, a plant's HMI (through MQTT) from 1: the
+    controller takes each newer command, whoever sent it."""
+    from bridge.codec import encode
+
+    node = ControllerNode(connect=False)
+    key = node.keys.robot_command
+    import time
+
+    t = time.time_ns() - 10 * 10**9  # recent stamps: the inbox refuses ones from the future
+    sent = [RobotCommand(t, 1, "hold", "hmi"), RobotCommand(t + 10**9, t // 1000, "stop", "cli"),
+            RobotCommand(t + 2 * 10**9, 2, "resume", "hmi"), RobotCommand(t + 3 * 10**9, 3, "home", "hmi")]
+    got = [node.command_inbox.offer(key, encode(c)) for c in sent]
+    assert got == sent and not node.command_inbox.dropped
