@@ -83,7 +83,9 @@ class RealSenseSource:
         serials = [d.get_info(rs.camera_info.serial_number) for d in devices]
         if not serials:
             raise PerceptionError("no RealSense camera found: is it plugged in (USB 3), and may this "
-                                  "user open it (udev rules, see librealsense's docs)?")
+                                  "user open it (udev rules, see librealsense's docs)? An SR300/SR305 "
+                                  "or L515 is not seen by pyrealsense2 2.55+ (the last to support "
+                                  "them: 2.50 and 2.54)")
         if self.spec and self.spec not in serials:
             raise PerceptionError(f"no RealSense camera with serial {self.spec}; connected: "
                                   f"{', '.join(serials)}")
