@@ -7,7 +7,8 @@ is dropped as `stale_seq` (a replay), unless its stamp is newer than the last
 accepted one's: a restarted publisher counts its seq from 1 again (counted in
 `restarts`). A stamp more than a second ahead of this host's clock is dropped as
 `future_stamp`, a seq more than 1000 past the last as `seq_jump` (the third in a
-row, one by one, is taken: a publisher that lost many samples). The newest valid message is kept per key.
+row, one by one, is taken: a publisher that lost many samples). The newest valid
+message is kept per key.
 
 A subscriber that learns of the restart some other way (liveliness) may call
 `reset_seq`, but that cannot be relied on alone: the lost token is seen when
@@ -70,9 +71,8 @@ class Inbox:
         except Exception as exc:  # noqa: BLE001 - a receiver must never die on input
             self._drop("internal_error", f"{key}: {type(exc).__name__}: {exc}")
             return None
-        if self.max_future_ns is not None and msg.stamp_ns > self.clock() + self.max_future_ns:
-            self._drop("future_stamp", f"{key}: stamped {(msg.stamp_ns - self.clock()) / 1e9:.3f} s "
-                                       "ahead of this host's clock")
+        if self.max_future_ns is not None and (ahead := msg.stamp_ns - self.clock()) > self.max_future_ns:
+            self._drop("future_stamp", f"{key}: stamped {ahead / 1e9:.3f} s ahead of this host's clock")
             return None
         restarted = jumped = False
         with self._lock:

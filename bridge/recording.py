@@ -13,8 +13,8 @@ SDK's own schemas, on topics of their own.
 
 The replayer publishes the payloads again on their keys (an invalid one on
 the key it came on; the Foxglove views are left out: they are drawn from the
-messages) with the original spacing (`rate=1.0`), scaled (`rate=2.0` is twice as fast) or as fast as
-possible (`rate=None`), and re-declares the recorded liveliness tokens, so a
+messages) with the original spacing (`rate=1.0`), scaled (`rate=2.0` is twice
+as fast) or as fast as possible (`rate=None`), and re-declares the recorded liveliness tokens, so a
 controller sees a perception node appear and die as it did live.
 """
 
@@ -98,6 +98,23 @@ class Recorder:
             self._channels[(key, schema)] = ch
         return ch
 
+    def _view_channel(self, topic: str, schema) -> int:
+        ch = self._channels.get((topic, schema.name))
+        if ch is None:
+            if schema.name not in self._schemas:
+                self._schemas[schema.name] = self._writer.register_schema(
+                    name=schema.name, encoding=schema.encoding, data=bytes(schema.data))
+            ch = self._writer.register_channel(topic=topic, message_encoding="protobuf",
+                                               schema_id=self._schemas[schema.name])
+            self._channels[(topic, schema.name)] = ch
+        return ch
+
+    def _add(self, ch: int, data: bytes, log_time_ns: int) -> None:
+        """One message on channel `ch` (the lock held)."""
+        self._seq[ch] += 1
+        self._writer.add_message(channel_id=ch, log_time=log_time_ns, data=data,
+                                 publish_time=log_time_ns, sequence=self._seq[ch])
+
     def view(self, topic: str, msg, log_time_ns: int) -> None:
         """Record a Foxglove message (`foxglove.messages.*`) on `topic`, protobuf-encoded."""
         schema = msg.get_schema()
@@ -105,17 +122,7 @@ class Recorder:
         with self._lock:
             if self._closed:
                 return
-            ch = self._channels.get((topic, schema.name))
-            if ch is None:
-                if schema.name not in self._schemas:
-                    self._schemas[schema.name] = self._writer.register_schema(
-                        name=schema.name, encoding=schema.encoding, data=bytes(schema.data))
-                ch = self._writer.register_channel(topic=topic, message_encoding="protobuf",
-                                                   schema_id=self._schemas[schema.name])
-                self._channels[(topic, schema.name)] = ch
-            self._seq[ch] += 1
-            self._writer.add_message(channel_id=ch, log_time=log_time_ns, data=data,
-                                     publish_time=log_time_ns, sequence=self._seq[ch])
+            self._add(self._view_channel(topic, schema), data, log_time_ns)
             self.counts["view"] += 1
 
     def message(self, key: str, payload: bytes, type_name: str, log_time_ns: int) -> None:
@@ -143,10 +150,7 @@ class Recorder:
         with self._lock:
             if self._closed:
                 return
-            ch = self._channel(key, schema)
-            self._seq[ch] += 1
-            self._writer.add_message(channel_id=ch, log_time=log_time_ns, data=payload,
-                                     publish_time=log_time_ns, sequence=self._seq[ch])
+            self._add(self._channel(key, schema), payload, log_time_ns)
             self.counts[schema or "invalid"] += 1
 
     def attach(self, node: Node, messages: bool = True) -> None:

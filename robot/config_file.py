@@ -53,15 +53,20 @@ _RANGES = {
     "teleop.scale": (0.01, 5.0, ""),
 }
 _BOX = (-3.0, 3.0)  # [m] any workspace corner
-_SECTIONS = {"safety": {"stale_timeout_s", "min_singularity_scale", "workspace", "singularity"},
+_SECTIONS = {"": {"safety", "proximity", "teleop"},
+             "safety": {"stale_timeout_s", "min_singularity_scale", "workspace", "singularity"},
              "safety.workspace": {"lo", "hi"}, "safety.singularity": {"slow", "halt"},
              "proximity": {"slow_m", "stop_m", "arm_radius_m", "v_full_mps"},
              "teleop": {"scale", "side"}}
 
 
+def _is_number(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+
+
 def _number(path: Path, key: str, v) -> float:
     lo, hi, unit = _RANGES[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not _is_number(v):
         raise ConfigError(f"{path}: {key} must be a number, got {v!r}")
     if not lo <= v <= hi:
         raise ConfigError(f"{path}: {key} = {v} is out of range [{lo}, {hi}]" + (f" {unit}" if unit else ""))
@@ -69,8 +74,7 @@ def _number(path: Path, key: str, v) -> float:
 
 
 def _corner(path: Path, key: str, v) -> tuple[float, float, float]:
-    if not isinstance(v, list) or len(v) != 3 or any(
-            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in v):
+    if not isinstance(v, list) or len(v) != 3 or not all(map(_is_number, v)):
         raise ConfigError(f"{path}: {key} must be [x, y, z] in metres, got {v!r}")
     if any(not _BOX[0] <= x <= _BOX[1] for x in v):
         raise ConfigError(f"{path}: {key} = {v} is out of range [{_BOX[0]}, {_BOX[1]}] m")
@@ -78,8 +82,7 @@ def _corner(path: Path, key: str, v) -> tuple[float, float, float]:
 
 
 def _check_keys(path: Path, data: dict, where: str = "") -> None:
-    allowed = set(_SECTIONS) if not where else _SECTIONS[where]
-    allowed = {k.split(".")[0] for k in allowed} if not where else allowed
+    allowed = _SECTIONS[where]
     unknown = sorted(set(data) - allowed)
     if unknown:
         name = f"[{where}]" if where else "the top level"

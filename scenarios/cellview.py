@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+import time
 from collections import Counter
 from collections.abc import Sequence
 
@@ -50,7 +51,6 @@ class CellView:
         self.workspace = workspace
         self.depth = depth
         self.min_period_ns = int(1e9 / view_hz) if view_hz > 0 else 0
-        self._hands: dict[str, HandState] = {}
         self._last_arm_ns: int | None = None
         self._lock = threading.Lock()
         self._queue: queue.Queue | None = None
@@ -69,9 +69,11 @@ class CellView:
             return
         self._message(key, payload, msg, t_ns)
 
-    def on_message(self, key: str, msg, t_ns: int) -> None:
-        """A message object of this process (encoded once here)."""
-        self._message(key, encode(msg), msg, t_ns)
+    def on_message(self, key: str, msg, t_ns: int, payload: bytes | None = None) -> None:
+        """A message object of this process, with its payload if it was encoded already
+        (else encoded here).
+        """
+        self._message(key, encode(msg) if payload is None else payload, msg, t_ns)
 
     def on_frame(self, frame, result, t_ns: int) -> None:
         """A depth frame and perception's result on it."""
@@ -119,11 +121,8 @@ class CellView:
         self.counts[msg.TYPE] += 1
         for s in self.sinks:
             s.message(key, payload, msg.TYPE, t_ns)
-        if isinstance(msg, HandState):
-            with self._lock:
-                self._hands[msg.side] = msg
-                hands = list(self._hands.values())
-            self._view("hands", views.hands_scene(hands), t_ns)
+        if isinstance(msg, HandState):  # its side's entity; the other side's stands until it expires
+            self._view("hands", views.hands_scene([msg]), t_ns)
         elif isinstance(msg, RobotState):
             with self._lock:
                 if self._last_arm_ns is not None and t_ns - self._last_arm_ns < self.min_period_ns:
@@ -159,7 +158,7 @@ class NoView:
     def on_payload(self, key: str, payload: bytes, t_ns: int) -> None:
         """Nothing."""
 
-    def on_message(self, key: str, msg, t_ns: int) -> None:
+    def on_message(self, key: str, msg, t_ns: int, payload: bytes | None = None) -> None:
         """Nothing."""
 
     def on_frame(self, frame, result, t_ns: int) -> None:
@@ -201,6 +200,24 @@ def open_views(keys: Keys, mcap: str | None = None, foxglove_port: int | None = 
 
     links = LinkFrames(arm) if arm is not None else LinkFrames()
     return CellView(sinks, keys, links=links, workspace=workspace, depth=depth), sinks
+
+
+def open_controller_views(node, mcap: str | None = None, foxglove_port: int | None = None,
+                          depth: bool = False, wired: bool = True) -> tuple[CellView | NoView, list]:
+    """`open_views` for a controller node: its arm, its workspace, and its RobotStates.
+
+    `wired`: the node runs on the wall clock with Zenoh; its RobotStates are queued from the
+    tick (`post`) and everything else comes off the wire. Else (lockstep, no Zenoh) each
+    RobotState is drawn as the node makes it, on the node's clock.
+    """
+    ws = node.config.controller.safety.workspace
+    view, sinks = open_views(node.keys, mcap, foxglove_port, depth, node.arm, (ws.lo, ws.hi))
+    if view and wired:
+        node.on_state = lambda msg: view.post(node.keys.robot_state, msg, time.time_ns())
+        view.attach(node.node, skip=(node.keys.robot_state,))
+    elif view:
+        node.on_state = lambda msg: view.on_message(node.keys.robot_state, msg, msg.stamp_ns)
+    return view, sinks
 
 
 def add_view_arguments(p, mcap: bool = True) -> None:

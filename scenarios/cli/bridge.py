@@ -12,7 +12,7 @@ from pathlib import Path
 
 from bridge.errors import GesturearmError
 from bridge.transport import add_transport_args, transport_from_args
-from scenarios.cellview import add_view_arguments, open_views
+from scenarios.cellview import add_view_arguments, open_controller_views
 
 
 def stop_event() -> threading.Event:
@@ -44,8 +44,8 @@ def _record(args: argparse.Namespace) -> int:
             from robot.safety import Workspace
             from scenarios.cellview import CellView
 
-            CellView([rec], node.keys, links=LinkFrames(), workspace=(Workspace().lo, Workspace().hi)
-                     ).attach(node)
+            ws = Workspace()
+            CellView([rec], node.keys, links=LinkFrames(), workspace=(ws.lo, ws.hi)).attach(node)
             rec.attach(node, messages=False)
         print(f"recording {node.keys.all} to {args.out}"
               + (f" for {args.duration} s" if args.duration else " (Ctrl-C to stop)"), flush=True)
@@ -114,11 +114,7 @@ def _controller(args: argparse.Namespace) -> int:
     world = None if args.no_sim else SimWorld()
     try:
         with ControllerNode(cfg, transport=transport_from_args(args), world=world) as node:
-            ws = cfg.controller.safety.workspace
-            view, sinks = open_views(node.keys, None, args.foxglove, arm=node.arm, workspace=(ws.lo, ws.hi))
-            if view:  # its own RobotStates from the tick (queued), the rest off the wire
-                node.on_state = lambda msg: view.post(node.keys.robot_state, msg, time.time_ns())
-                view.attach(node.node, skip=(node.keys.robot_state,))
+            _view, sinks = open_controller_views(node, foxglove_port=args.foxglove)
             print(f"controller running ({'no sim' if world is None else 'PyBullet DIRECT'}), "
                   f"following the {args.side} hand", flush=True)
             try:

@@ -25,7 +25,7 @@ import numpy as np
 from bridge.transport import TransportConfig, free_tcp_port
 from robot.node import ControllerNode
 from robot.sim import SimWorld
-from scenarios.cellview import open_views
+from scenarios.cellview import open_controller_views
 from scenarios.paths import PROJECT_ROOT
 from scenarios.teleop import script
 
@@ -73,14 +73,11 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
     cfg = controller_node_config(run_cfg or TeleopRunConfig())
     transport = TransportConfig(connect=[f"tcp/127.0.0.1:{port}"], cell="teleop")
     procs = [first]
+    sinks: list = []
     try:
         with ControllerNode(cfg, transport=transport, world=world) as node:
-            ws = cfg.controller.safety.workspace
-            view, sinks = open_views(node.keys, str(out_dir / "teleop.mcap") if mcap else None,
-                                     foxglove_port, arm=node.arm, workspace=(ws.lo, ws.hi))
-            if view:
-                node.on_state = lambda msg: view.post(node.keys.robot_state, msg, time.time_ns())
-                view.attach(node.node, skip=(node.keys.robot_state,))
+            _view, sinks = open_controller_views(node, str(out_dir / "teleop.mcap") if mcap else None,
+                                                 foxglove_port)
             # the clock starts with perception's frames: it says so once this node has
             # subscribed, after its own start-up (imports, models), which takes seconds
             first.stdout.readline()  # "perception publishing"
@@ -98,7 +95,7 @@ def run_realtime(out_dir: Path, duration_s: float = script.DURATION_S, run_cfg=N
                 procs.append(_spawn_perception(port, down1, duration_s - down1, model))
             th.join()
     finally:
-        for sink in locals().get("sinks", ()):
+        for sink in sinks:
             sink.close()
         for p in procs:
             if p.poll() is None:

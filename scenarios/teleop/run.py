@@ -21,7 +21,7 @@ from perception.synthetic.scene import Camera, SceneConfig, SceneRenderer
 from perception.synthetic.scripts import OPERATOR_X, default_operator
 from robot.node import AliveChange, ControllerNode
 from robot.sim import SimWorld
-from scenarios.cellview import open_views
+from scenarios.cellview import open_controller_views
 from scenarios.teleop import script
 from scenarios.teleop.config import TeleopRunConfig, controller_node_config
 from scenarios.teleop.metrics import teleop_metrics
@@ -57,10 +57,8 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     gestures = ArmGestures(five_state)
     world = SimWorld()
     node = ControllerNode(controller_node_config(cfg), world=world, connect=False)
-    view, sinks = open_views(node.keys, str(out_dir / "teleop.mcap") if mcap else None, foxglove_port,
-                             mcap_depth, node.arm, _workspace(node))
-    if view:
-        node.on_state = lambda msg: view.on_message(node.keys.robot_state, msg, msg.stamp_ns)
+    view, sinks = open_controller_views(node, str(out_dir / "teleop.mcap") if mcap else None,
+                                        foxglove_port, mcap_depth, wired=False)
     key = {s: node.keys.hand(s) for s in ("left", "right")}
     gkey = {s: node.keys.gesture(s) for s in ("left", "right")}
     frames_log, tcp_log = [], []
@@ -93,7 +91,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
             view.on_frame(rf.frame, res, t_frame)
             for msg in per.to_hand_states(res):
                 payload = encode(msg)
-                view.on_payload(key[msg.side], payload, t_frame)
+                view.on_message(key[msg.side], msg, t_frame, payload)
                 got = node.hand_inbox.offer(key[msg.side], payload)
                 if got is not None:
                     node.deliver(got, t_frame)
@@ -101,7 +99,7 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
                                 {s: h.p_world if h.detected else None for s, h in res.hands.items()})
             for msg in gestures.messages(g, rf.frame.stamp_ns):
                 payload = encode(msg)
-                view.on_payload(gkey[msg.side], payload, t_frame)
+                view.on_message(gkey[msg.side], msg, t_frame, payload)
                 got = node.gesture_inbox.offer(gkey[msg.side], payload)
                 if got is not None:
                     node.deliver(got, t_frame)
@@ -138,11 +136,6 @@ def run_lockstep(cfg: TeleopRunConfig, out_dir: Path, video: bool = False,
     write_plots(out_dir, node, frames_log, tcp_log, metrics, cfg, ref, ref_t)
     (out_dir / "report.md").write_text(report_md(metrics, cfg))
     return metrics
-
-
-def _workspace(node):
-    ws = node.config.controller.safety.workspace
-    return ws.lo, ws.hi
 
 
 def _video_frame(writer, path: Path, frame, res, world, fps, caption: str = ""):
