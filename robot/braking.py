@@ -97,3 +97,62 @@ def unsafe_axes(p, v, a, a_max, j_max, lo, hi, unsafe):
             unsafe[i] = True
             count += 1
     return count
+
+
+@njit(cache=True, nogil=True)
+def _phases(v: float, a: float, a_max: float, j_max: float):
+    """`rest_position`'s braking phases: (sign, v, a mirrored, peak deceleration, t1, v1,
+    t2, v2, t3): jerk -j_max for t1 to the peak, the peak held for t2, jerk back for t3.
+    """
+    J, A = j_max, a_max
+    sign = 1.0 if v + a * abs(a) / (2.0 * J) >= 0.0 else -1.0
+    v, a = sign * v, sign * a
+    peak = math.sqrt(max(a * a / 2.0 + v * J, 0.0))
+    trapezoid = peak > A
+    if trapezoid:
+        peak = A
+    t1 = max((a + peak) / J, 0.0)
+    v1 = v + a * t1 - J * t1 * t1 / 2.0
+    if trapezoid:
+        v2 = peak * peak / (2.0 * J)
+        t2 = max((v1 - v2) / max(peak, 1e-300), 0.0)
+    else:
+        v2, t2 = v1, 0.0
+    return sign, v, a, peak, t1, v1, t2, v2, peak / J
+
+
+@njit(cache=True, nogil=True)
+def brake_position_at(p: float, v: float, a: float, a_max: float, j_max: float, t: float) -> float:
+    """Position of one axis `t` seconds into the braking of `rest_position`."""
+    J = j_max
+    sign, v, a, peak, t1, v1, t2, v2, t3 = _phases(v, a, a_max, j_max)
+    if t <= t1:
+        return p + sign * (v * t + a * t * t / 2.0 - J * t ** 3 / 6.0)
+    d1 = v * t1 + a * t1 * t1 / 2.0 - J * t1 ** 3 / 6.0
+    tau = t - t1
+    if tau <= t2:
+        return p + sign * (d1 + v1 * tau - peak * tau * tau / 2.0)
+    d2 = v1 * t2 - peak * t2 * t2 / 2.0
+    tau = min(tau - t2, t3)
+    return p + sign * (d1 + d2 + v2 * tau - peak * tau * tau / 2.0 + J * tau ** 3 / 6.0)
+
+
+@njit(cache=True, nogil=True)
+def brake_duration(v: float, a: float, a_max: float, j_max: float) -> float:
+    """How long the braking of `rest_position` takes [s] (one axis)."""
+    phases = _phases(v, a, a_max, j_max)
+    return phases[4] + phases[6] + phases[8]
+
+
+@njit(cache=True, nogil=True)
+def brake_path(p, v, a, a_max, j_max, fractions, out):
+    """Where every axis is at `fractions` (of the longest axis' braking time) into a
+    brake from now: row i of `out` (len(fractions) x axes) at fractions[i].
+    """
+    n = p.shape[0]
+    T = 0.0
+    for i in range(n):
+        T = max(T, brake_duration(v[i], a[i], a_max[i], j_max[i]))
+    for k in range(fractions.shape[0]):
+        for i in range(n):
+            out[k, i] = brake_position_at(p[i], v[i], a[i], a_max[i], j_max[i], fractions[k] * T)

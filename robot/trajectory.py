@@ -284,6 +284,9 @@ class JointTrajectory:
         zeros = [0.0] * self.dofs
         inp.target_velocity = zeros
         inp.target_acceleration = zeros
+        # each axis brakes on its own, as robot.braking's rest positions assume (a time-
+        # synchronised brake after a far move would stretch the faster axes' paths)
+        inp.synchronization = Synchronization.No
         self.stopping = True
 
     def at_rest(self, tol: float = 1e-9) -> bool:
