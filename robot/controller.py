@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from robot.collision import BrakeGuard, CollisionConfig, CollisionModel, ReferenceDamper
 from robot.errors import InvalidTarget
 from robot.ik import IkConfig, IkStatus, check_pose, ik_step, pose_from, solve_ik_far
 from robot.model import ArmModel
@@ -45,6 +46,7 @@ class ControllerConfig:
     ff_accel_tau_s: float = 0.06  # [s] low-pass of the acceleration fed forward to Ruckig
     ik: IkConfig = field(default_factory=IkConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    collision: CollisionConfig = field(default_factory=CollisionConfig)
     gripper_open: float = 0.03  # [m] per finger
     # follow the IK reference by velocity (robot.trajectory): for smooth planned paths, where
     # Ruckig's state follower stalls behind fast joints; a noisy camera-rate stream is
@@ -101,6 +103,21 @@ class Controller:
         self._target_turn = np.zeros(3)  # log3 of the rotation from _target_from to target
         # the 8-DoF reference handed to Ruckig each tick (7 joints + gripper), reused
         self._ref8 = np.zeros((3, 8))
+        # two guards on one collision model: the IK reference's next step, and where the
+        # commanded arm would come to rest if it braked now (the follower's joint path is
+        # not the reference's: at speed the two part by several centimetres)
+        self.collision: ReferenceDamper | None = None
+        self._brake_guard: BrakeGuard | None = None
+        self._collision_braking = False
+        self._pressed: tuple[np.ndarray, np.ndarray] | None = None  # near pairs at rest
+        self._raw_step = False
+        if cfg.collision.enabled:
+            model = CollisionModel(arm, cfg.collision.obstacles)
+            self.collision = ReferenceDamper(model, cfg.collision, self.q_ref, cfg.dt_s)
+            self._brake_guard = BrakeGuard(model, cfg.collision, self.q_ref,
+                                           limits.a_max[:7], limits.j_max[:7])
+        self._margin_band = (arm.limits.q_min + cfg.ik.limit_margin,
+                             arm.limits.q_max - cfg.ik.limit_margin)
         m = cfg.ik.limit_margin + 1e-4  # a reference this close to a bound is "at" it
         self._bound_band = (arm.limits.q_min + m, arm.limits.q_max - m)
 
@@ -126,6 +143,7 @@ class Controller:
             self.dq_ref = self.traj.velocity[:7]
             self.ddq_ref = self.traj.acceleration[:7]
             self._manip_prev = np.inf
+            self._reset_guards()
         if self.mode is Mode.SERVO and self.target is not None and stamp_ns > self.target_stamp_ns:
             # a stream: move from where the interpolation is now to the new target over
             # the stream's period (a 30 Hz camera gives a step every 33 ms; stepping the
@@ -151,6 +169,12 @@ class Controller:
         res = solve_ik_far(self.arm, self.traj.position[:7], target, self.config.ik, rng=rng)
         if res.status is not IkStatus.CONVERGED:
             return False
+        start = self.traj.position[:7]
+        if self._brake_guard is not None:
+            if not self._brake_guard.path_clear(start, res.q):
+                self.rejected["move:collision on the joint path"] += 1
+                return False
+            self._reset_guards()
         self._move_goal = res.q
         self.mode = Mode.MOVE
         return True
@@ -160,6 +184,7 @@ class Controller:
         if self.mode is not Mode.HOLD:
             self.traj.stop()
         self.mode = Mode.HOLD
+        self._collision_braking, self._pressed = False, None  # braking goes on, in hold
 
     def set_speed_scale(self, scale: float) -> None:
         """External speed scale in [0, 1] (e.g. human proximity)."""
@@ -169,6 +194,8 @@ class Controller:
     def step(self, now_ns: int) -> Tick:
         """One control period: returns the commanded joint state and the status."""
         status = Status.OK
+        if self._collision_braking:
+            return self._collision_brake(now_ns)
         if self.mode is Mode.SERVO:
             status = self._servo(now_ns)
         if self.mode is Mode.MOVE and self._move_goal is not None:
@@ -182,14 +209,68 @@ class Controller:
             state = self.traj.update(ref[0], ref[1], ref[2])
         else:
             state = self._hold_update()
-            status = Status.STALE_INPUT if status is Status.STALE_INPUT else Status.HOLD
+            if status not in (Status.STALE_INPUT, Status.COLLISION):
+                status = Status.HOLD
+        if self._brake_guard is not None and self.mode is not Mode.HOLD:
+            if not self._brake_guard.safe(state.position[:7], state.velocity[:7],
+                                          state.acceleration[:7]):
+                # braking now ends within stop_m: brake from the next tick on (a far move is
+                # abandoned, a servo resumes from rest, where the reference guard takes over)
+                self.traj.stop()
+                if self.mode is Mode.MOVE:
+                    self.mode = Mode.HOLD
+                else:
+                    self._collision_braking = True
+                status = Status.COLLISION
         if self.speed_scale < 1.0 and status is Status.OK:
             status = Status.DECELERATE_FOR_PROXIMITY
+        return self._tick(state, status)
+
+    def _tick(self, state, status: Status) -> Tick:
         self.status_counts[status] += 1
         return Tick(
             state.position[:7], state.velocity[:7], state.acceleration[:7],
             float(state.position[7]), status, self.mode, self.target_stamp_ns,
         )
+
+    def _reset_guards(self) -> None:
+        if self.collision is not None and self._brake_guard is not None:
+            self.collision.reset(self.q_ref)
+            self._brake_guard.reset(self.traj.position[:7])
+
+    def _collision_brake(self, now_ns: int) -> Tick:
+        """A servo braked for a collision: to rest, then it stays until the reference's
+        next step moves away from every pair near its brake distance (a target further
+        into the obstacle keeps it there; one away from it resumes the servo).
+        """
+        state = self.traj.update()
+        if not self.traj.at_rest():
+            return self._tick(state, Status.COLLISION)
+        rest = self.traj.position[:7]
+        if self._pressed is None:  # just came to rest
+            self.q_ref = rest
+            self.dq_ref, self.ddq_ref = np.zeros(self.arm.nq), np.zeros(self.arm.nq)
+            self._reset_guards()
+            d_rest, near = self._brake_guard.near(rest)
+            self._pressed = (np.flatnonzero(near), d_rest[near])
+        self._raw_step = True  # the IK's own step: does it lead away?
+        try:
+            status = self._servo(now_ns)
+        finally:
+            self._raw_step = False
+        if self.mode is not Mode.SERVO:  # stale or stopped meanwhile
+            self._pressed = None
+            return self._tick(state, status)
+        idx, d_rest = self._pressed
+        if (self._brake_guard.probe.some(self.q_ref, idx) > d_rest + 1e-7).all():
+            # moving away: follow from here, the reference one step ahead from the next tick
+            self._collision_braking, self._pressed = False, None
+            self._brake_guard.reset(rest)
+            self.collision.accept(self.q_ref)
+            return self._tick(state, status)
+        self.q_ref = rest  # still pressing on: stay at rest
+        self.dq_ref, self.ddq_ref = np.zeros(self.arm.nq), np.zeros(self.arm.nq)
+        return self._tick(state, Status.COLLISION)
 
     def _hold_update(self):
         if self.traj.stopping:
@@ -240,9 +321,16 @@ class Controller:
         if res.manipulability < sing.halt and res.manipulability < self._manip_prev:
             status = Status.HALT_FOR_SINGULARITY  # moving deeper into it: keep q_ref
             self._set_ref(self.q_ref)
+            if self.collision is not None and not self._raw_step:
+                self.collision.accept(self.q_ref)
         else:
-            at_bound = self._set_ref(res.q)
-            if res.status is IkStatus.UNREACHABLE and status is Status.OK:
+            q_new, damped = res.q, 0
+            if self.collision is not None and not self._raw_step:
+                q_new, damped = self._damped(res.q)
+            at_bound = self._set_ref(q_new)
+            if damped and status in (Status.OK, Status.WORKSPACE_BOUND):
+                status = Status.DECELERATE_FOR_COLLISION
+            elif res.status is IkStatus.UNREACHABLE and status is Status.OK:
                 status = Status.UNREACHABLE
             elif sing_scale < 1.0 and status is Status.OK:
                 status = Status.DECELERATE_FOR_SINGULARITY
@@ -250,6 +338,22 @@ class Controller:
                 status = Status.JOINT_BOUND
         self._manip_prev = res.manipulability
         return status
+
+    def _damped(self, q_new: np.ndarray) -> tuple[np.ndarray, int]:
+        """The IK step within the collision damper, the joint margins and speeds."""
+        damper = self.collision
+        dq, damped = damper.constrain(self.q_ref, q_new - self.q_ref)
+        if damped:
+            vmax = self.arm.limits.v_max * self.config.dt_s
+            over = float(np.max(np.abs(dq) / vmax))
+            if over > 1.0:
+                dq /= over  # uniform: the damper's bounds (<= 0) still hold
+            # within the joint margins, or no further out than the reference already is
+            lo, hi = self._margin_band
+            q_new = np.minimum(np.maximum(self.q_ref + dq, np.minimum(lo, self.q_ref)),
+                               np.maximum(hi, self.q_ref))
+        damper.accept(q_new)
+        return q_new, damped
 
     def _set_ref(self, q_new: np.ndarray) -> bool:
         """Step the joint reference to q_new; returns whether it is at a joint bound."""

@@ -24,6 +24,8 @@ class Status(IntEnum):
     STALE_INPUT = 6
     HOLD = 7  # commanded stop / hold, or no target yet
     DECELERATE_FOR_PROXIMITY = 8  # a person is close: speed scaled down
+    COLLISION = 9  # a link is at the stop margin of another, the table or a fixed box
+    DECELERATE_FOR_COLLISION = 10  # a link closing on something: speed scaled down
 
     @property
     def label(self) -> str:
