@@ -227,7 +227,7 @@ class ReferenceDamper:
         self.config, self.dt_s = config, dt_s
         self.probe = CollisionModel.Probe(model)
         self.stop, _ = model.margins(config)
-        self.d = self.probe.distances(np.array(q, dtype=float))
+        self.reset(q)
 
     def reset(self, q: np.ndarray) -> None:
         """The reference jumped (a new mode starts from the commanded state)."""
@@ -261,10 +261,9 @@ class ReferenceDamper:
                 break
         return dq, len(bound_by)
 
-    def accept(self, q_new: np.ndarray) -> np.ndarray:
+    def accept(self, q_new: np.ndarray) -> None:
         """The reference moved to `q_new`: distances there (for the next step)."""
         self.d = self.probe.distances(q_new)
-        return self.d
 
 
 class BrakeGuard:

@@ -166,10 +166,10 @@ class Controller:
     def move_to(self, target: pin.SE3, rng: np.random.Generator | None = None) -> bool:
         """Plan a far move: full IK solve, then a point-to-point joint move. False if unreachable."""
         check_pose(target)
-        res = solve_ik_far(self.arm, self.traj.position[:7], target, self.config.ik, rng=rng)
+        start = self.traj.position[:7]
+        res = solve_ik_far(self.arm, start, target, self.config.ik, rng=rng)
         if res.status is not IkStatus.CONVERGED:
             return False
-        start = self.traj.position[:7]
         if self._brake_guard is not None:
             if not self._brake_guard.path_clear(start, res.q):
                 self.rejected["move:collision on the joint path"] += 1
@@ -248,8 +248,7 @@ class Controller:
             return self._tick(state, Status.COLLISION)
         rest = self.traj.position[:7]
         if self._pressed is None:  # just came to rest
-            self.q_ref = rest
-            self.dq_ref, self.ddq_ref = np.zeros(self.arm.nq), np.zeros(self.arm.nq)
+            self._reference_at_rest(rest)
             self._reset_guards()
             d_rest, near = self._brake_guard.near(rest)
             self._pressed = (np.flatnonzero(near), d_rest[near])
@@ -268,9 +267,12 @@ class Controller:
             self._brake_guard.reset(rest)
             self.collision.accept(self.q_ref)
             return self._tick(state, status)
-        self.q_ref = rest  # still pressing on: stay at rest
-        self.dq_ref, self.ddq_ref = np.zeros(self.arm.nq), np.zeros(self.arm.nq)
+        self._reference_at_rest(rest)  # still pressing on: stay at rest
         return self._tick(state, Status.COLLISION)
+
+    def _reference_at_rest(self, q: np.ndarray) -> None:
+        self.q_ref = q
+        self.dq_ref, self.ddq_ref = np.zeros(self.arm.nq), np.zeros(self.arm.nq)
 
     def _hold_update(self):
         if self.traj.stopping:
