@@ -30,6 +30,7 @@ limit cycle (+-3.6 deg on a 0.16 m/s circle); 5 1/s keeps a margin of three.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -87,6 +88,9 @@ class TrajectoryState(NamedTuple):
     finished: bool  # at rest on the target (or stopped)
 
 
+Guard = Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
+
+
 class JointTrajectory:
     """Online Ruckig generator at a fixed control period.
 
@@ -129,6 +133,8 @@ class JointTrajectory:
         self._zeros = np.zeros(self.dofs)
         self._v_buf, self._a_buf = np.empty(self.dofs), np.empty(self.dofs)  # reused
         self._unsafe = np.zeros(self.dofs, bool)
+        self._all = np.ones(self.dofs, bool)
+        self.guarded = False  # the last update's guard made every DoF brake
         self.filter_interventions = 0  # ticks on which the safety filter made a DoF brake
         self.feedforward_fallbacks = 0  # ticks followed without the acceleration feed-forward
         self.reset(q0)
@@ -164,7 +170,7 @@ class JointTrajectory:
 
     def update(
         self, target: np.ndarray | None = None, target_velocity: np.ndarray | None = None,
-        target_acceleration: np.ndarray | None = None,
+        target_acceleration: np.ndarray | None = None, guard: Guard | None = None,
     ) -> TrajectoryState:
         """Advance one control period toward `target` (None: keep the last target or stop).
 
@@ -177,10 +183,17 @@ class JointTrajectory:
         reference's velocity Ruckig would plan to stop at every sample and lag
         behind. Velocities and accelerations are clipped to the limits.
 
+        `guard(position, velocity, acceleration)` judges the new state (after the
+        joint-limit filter): if it returns False, the tick is redone with every DoF
+        braking from the current state, `guarded` says so, and the caller calls `stop()`
+        to go on braking. Braking from a state the guard accepted last tick is what the
+        guard vouched for (the collision brake, `robot.collision.BrakeGuard`).
+
         Raises:
             TrajectoryError: Ruckig returned an error code (named in the message).
         """
         inp = self._inp
+        self.guarded = False
         if target is None and not self.stopping and \
                 inp.per_dof_control_interface == self._follow_interface and self._follow.any():
             # no new reference for a velocity follower: brake, do not coast on at its speed
@@ -238,6 +251,10 @@ class JointTrajectory:
             if unsafe_axes(pos, vel, acc, *self._brake_limits, unsafe):
                 code = self._brake(unsafe)
                 pos, vel, acc = self._new_state()
+        if guard is not None and not self.stopping and not guard(pos, vel, acc):
+            self.guarded = True
+            code = self._brake(self._all)
+            pos, vel, acc = self._new_state()
         self._out.pass_to_input(inp)
         return TrajectoryState(pos, vel, acc, code == int(Result.Finished))
 
