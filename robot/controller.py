@@ -75,6 +75,9 @@ class Controller:
         config: settings.
     """
 
+    BACKOFF_RAD_S = 0.1  # [rad/s] the fastest joint's speed backing away after a collision stop
+    BACKOFF_TICKS = 3000  # a collision stop not cleared by then ends in hold
+
     def __init__(self, arm: ArmModel, q0: np.ndarray, config: ControllerConfig | None = None):
         self.arm = arm
         self.config = cfg = config or ControllerConfig()
@@ -108,14 +111,17 @@ class Controller:
         # not the reference's: at speed the two part by several centimetres)
         self.collision: ReferenceDamper | None = None
         self._brake_guard: BrakeGuard | None = None
+        self._guard = None  # the brake guard as the trajectory's guard
         self._collision_braking = False
-        self._pressed: tuple[np.ndarray, np.ndarray] | None = None  # near pairs at rest
-        self._raw_step = False
+        self._backing_off = False  # after a collision stop: braking, then backing off
+        self._collision_ticks = 0  # ticks since the collision stop
         if cfg.collision.enabled:
             model = CollisionModel(arm, cfg.collision.obstacles)
             self.collision = ReferenceDamper(model, cfg.collision, self.q_ref, cfg.dt_s)
             self._brake_guard = BrakeGuard(model, cfg.collision, self.q_ref,
                                            limits.a_max[:7], limits.j_max[:7])
+            guard = self._brake_guard
+            self._guard = lambda p, v, a: guard.safe(p[:7], v[:7], a[:7])
         self._margin_band = (arm.limits.q_min + cfg.ik.limit_margin,
                              arm.limits.q_max - cfg.ik.limit_margin)
         m = cfg.ik.limit_margin + 1e-4  # a reference this close to a bound is "at" it
@@ -175,6 +181,7 @@ class Controller:
                 self.rejected["move:collision on the joint path"] += 1
                 return False
             self._reset_guards()
+        self._collision_braking, self._backing_off = False, False
         self._move_goal = res.q
         self.mode = Mode.MOVE
         return True
@@ -184,7 +191,7 @@ class Controller:
         if self.mode is not Mode.HOLD:
             self.traj.stop()
         self.mode = Mode.HOLD
-        self._collision_braking, self._pressed = False, None  # braking goes on, in hold
+        self._collision_braking, self._backing_off = False, False  # braking goes on, in hold
 
     def set_speed_scale(self, scale: float) -> None:
         """External speed scale in [0, 1] (e.g. human proximity)."""
@@ -195,33 +202,29 @@ class Controller:
         """One control period: returns the commanded joint state and the status."""
         status = Status.OK
         if self._collision_braking:
-            return self._collision_brake(now_ns)
+            return self._collision_brake()
         if self.mode is Mode.SERVO:
             status = self._servo(now_ns)
         if self.mode is Mode.MOVE and self._move_goal is not None:
-            state = self.traj.update(np.append(self._move_goal, self.finger_target))
+            state = self.traj.update(np.append(self._move_goal, self.finger_target),
+                                     guard=self._guard)
             if state.finished:
                 self.mode = Mode.HOLD
         elif self.mode is Mode.SERVO:
-            ref = self._ref8
-            ref[0, :7], ref[0, 7] = self.q_ref, self.finger_target
-            ref[1, :7], ref[2, :7] = self.dq_ref, self.ddq_ref  # the gripper's stay 0
-            state = self.traj.update(ref[0], ref[1], ref[2])
+            state = self._follow_reference()
         else:
             state = self._hold_update()
             if status not in (Status.STALE_INPUT, Status.COLLISION):
                 status = Status.HOLD
-        if self._brake_guard is not None and self.mode is not Mode.HOLD:
-            if not self._brake_guard.safe(state.position[:7], state.velocity[:7],
-                                          state.acceleration[:7]):
-                # braking now ends within stop_m: brake from the next tick on (a far move is
-                # abandoned, a servo resumes from rest, where the reference guard takes over)
-                self.traj.stop()
-                if self.mode is Mode.MOVE:
-                    self.mode = Mode.HOLD
-                else:
-                    self._collision_braking = True
-                status = Status.COLLISION
+        if self.traj.guarded:
+            # braking later would take a pair inside its floor: this tick braked instead
+            # (a far move is abandoned; a servo backs off once at rest)
+            self.traj.stop()
+            if self.mode is Mode.MOVE:
+                self.mode = Mode.HOLD
+            else:
+                self._collision_braking, self._collision_ticks = True, 0
+            status = Status.COLLISION
         if self.speed_scale < 1.0 and status is Status.OK:
             status = Status.DECELERATE_FOR_PROXIMITY
         return self._tick(state, status)
@@ -238,37 +241,44 @@ class Controller:
             self.collision.reset(self.q_ref)
             self._brake_guard.reset(self.traj.position[:7])
 
-    def _collision_brake(self, now_ns: int) -> Tick:
-        """A servo braked for a collision: to rest, then it stays until the reference's
-        next step moves away from every pair near its brake distance (a target further
-        into the obstacle keeps it there; one away from it resumes the servo).
+    def _collision_brake(self) -> Tick:
+        """A servo braked for a collision: to rest, then it backs straight away from what
+        it came near (`ReferenceDamper.backoff`, at BACKOFF_RAD_S) until every pair is out
+        of its stop distance, and follows the target again from there. A stop that has not
+        cleared within BACKOFF_TICKS ends in hold.
         """
-        state = self.traj.update()
-        if not self.traj.at_rest():
-            return self._tick(state, Status.COLLISION)
-        rest = self.traj.position[:7]
-        if self._pressed is None:  # just came to rest
-            self._reference_at_rest(rest)
+        self._collision_ticks += 1
+        if self._collision_ticks > self.BACKOFF_TICKS:
+            self.hold()  # still not clear: hold until the operator steers it again
+            return self._tick(self._hold_update(), Status.COLLISION)
+        if not self._backing_off:  # braking
+            state = self.traj.update()
+            if not self.traj.at_rest():
+                return self._tick(state, Status.COLLISION)
+            self._reference_at_rest(self.traj.position[:7])
             self._reset_guards()
-            d_rest, near = self._brake_guard.near(rest)
-            self._pressed = (np.flatnonzero(near), d_rest[near])
-        self._raw_step = True  # the IK's own step: does it lead away?
-        try:
-            status = self._servo(now_ns)
-        finally:
-            self._raw_step = False
-        if self.mode is not Mode.SERVO:  # stale or stopped meanwhile
-            self._pressed = None
-            return self._tick(state, status)
-        idx, d_rest = self._pressed
-        if (self._brake_guard.probe.some(self.q_ref, idx) > d_rest + 1e-7).all():
-            # moving away: follow from here, the reference one step ahead from the next tick
-            self._collision_braking, self._pressed = False, None
-            self._brake_guard.reset(rest)
-            self.collision.accept(self.q_ref)
-            return self._tick(state, status)
-        self._reference_at_rest(rest)  # still pressing on: stay at rest
+            self._backing_off = True
+            return self._tick(state, Status.COLLISION)  # backing off from the next tick
+        dq = self.collision.backoff(self.q_ref, self.BACKOFF_RAD_S * self.config.dt_s)
+        if dq is not None:
+            q_new = self._within_margins(self.q_ref + dq)
+            self.collision.accept(q_new)
+            self._set_ref(q_new)
+        state = self._follow_reference()
+        if dq is None:  # clear: follow the target again from the next tick
+            self._collision_braking, self._backing_off = False, False
+            self._brake_guard.reset(state.position[:7])
+        elif self.traj.guarded:
+            self.traj.stop()
+            self._backing_off = False
         return self._tick(state, Status.COLLISION)
+
+    def _follow_reference(self):
+        """One Ruckig update toward the joint reference, under the collision brake."""
+        ref = self._ref8
+        ref[0, :7], ref[0, 7] = self.q_ref, self.finger_target
+        ref[1, :7], ref[2, :7] = self.dq_ref, self.ddq_ref  # the gripper's stay 0
+        return self.traj.update(ref[0], ref[1], ref[2], guard=self._guard)
 
     def _reference_at_rest(self, q: np.ndarray) -> None:
         self.q_ref = q
@@ -323,11 +333,11 @@ class Controller:
         if res.manipulability < sing.halt and res.manipulability < self._manip_prev:
             status = Status.HALT_FOR_SINGULARITY  # moving deeper into it: keep q_ref
             self._set_ref(self.q_ref)
-            if self.collision is not None and not self._raw_step:
+            if self.collision is not None:
                 self.collision.accept(self.q_ref)
         else:
             q_new, damped = res.q, 0
-            if self.collision is not None and not self._raw_step:
+            if self.collision is not None:
                 q_new, damped = self._damped(res.q)
             at_bound = self._set_ref(q_new)
             if damped and status in (Status.OK, Status.WORKSPACE_BOUND):
@@ -349,13 +359,15 @@ class Controller:
             vmax = self.arm.limits.v_max * self.config.dt_s
             over = float(np.max(np.abs(dq) / vmax))
             if over > 1.0:
-                dq /= over  # uniform: the damper's bounds (<= 0) still hold
-            # within the joint margins, or no further out than the reference already is
-            lo, hi = self._margin_band
-            q_new = np.minimum(np.maximum(self.q_ref + dq, np.minimum(lo, self.q_ref)),
-                               np.maximum(hi, self.q_ref))
+                dq /= over  # uniform: a closing bound still holds, a push-out is slower
+            q_new = self._within_margins(self.q_ref + dq)
         damper.accept(q_new)
         return q_new, damped
+
+    def _within_margins(self, q: np.ndarray) -> np.ndarray:
+        """`q` within the joint margins, or no further out than the reference already is."""
+        lo, hi = self._margin_band
+        return np.minimum(np.maximum(q, np.minimum(lo, self.q_ref)), np.maximum(hi, self.q_ref))
 
     def _set_ref(self, q_new: np.ndarray) -> bool:
         """Step the joint reference to q_new; returns whether it is at a joint bound."""

@@ -16,7 +16,8 @@ import pinocchio as pin
 import pybullet as p
 from tqdm import tqdm
 
-from robot.controller import Controller
+from robot.collision import CollisionConfig
+from robot.controller import Controller, ControllerConfig
 from robot.ik import IkConfig, solve_ik, solve_ik_far
 from robot.model import ArmModel
 from robot.trajectory import JointTrajectory, TrajectoryLimits
@@ -137,10 +138,12 @@ def bench_ruckig(arm, n: int, seed: int) -> dict:
     return p50_p99(np.array(times) * 1e6)
 
 
-def bench_tick(arm, n: int) -> dict:
-    """One controller tick (IK step + Ruckig update) following a moving pose target."""
+def bench_tick(arm, n: int, collision: bool = True) -> dict:
+    """One controller tick (IK step + Ruckig update, with or without the link collision
+    check) following a moving pose target.
+    """
     q0 = arm.q_home()
-    ctl = Controller(arm, q0)
+    ctl = Controller(arm, q0, ControllerConfig(collision=CollisionConfig(enabled=collision)))
     T0 = arm.fk(q0)
     quat = pin.Quaternion(T0.rotation).coeffs()
     times = []
@@ -176,6 +179,7 @@ def run(n: int = 1000, seed: int = 0, ticks: int = 20000) -> dict:
         },
         "ruckig_update_us": bench_ruckig(arm, ticks, seed),
         "tick_us": bench_tick(arm, ticks),
+        "tick_no_collision_us": bench_tick(arm, ticks, collision=False),
     }
 
 
@@ -196,9 +200,11 @@ def markdown(res: dict) -> str:
             f"| {r['rot_err_deg']['p50']} / {r['rot_err_deg']['max']} |"
         )
     ru, tk = res["ruckig_update_us"], res["tick_us"]
+    nc = res["tick_no_collision_us"]
     out += ["", "| loop | p50 [us] | p99 [us] |", "| --- | --- | --- |",
             f"| Ruckig update (8 DoF, safety filter) | {ru['p50']} | {ru['p99']} |",
-            f"| control tick (IK step + Ruckig) | {tk['p50']} | {tk['p99']} |"]
+            f"| control tick (IK step + collision check + Ruckig) | {tk['p50']} | {tk['p99']} |",
+            f"| control tick without the collision check | {nc['p50']} | {nc['p99']} |"]
     return "\n".join(out) + "\n"
 
 

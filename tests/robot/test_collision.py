@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robot.braking import brake_path
+from robot.braking import brake_duration, brake_path
 from robot.collision import TABLE, CollisionConfig, CollisionModel
 from robot.controller import Controller, ControllerConfig
 from robot.safety import Status
@@ -111,23 +111,23 @@ def test_the_braking_path_is_ruckigs():
     """robot.braking's closed-form path against Ruckig braking each axis on its own."""
     lim = TrajectoryLimits.for_arm(np.full(7, 2.0), 8.0, 80.0)
     rng = np.random.default_rng(0)
-    fr = np.linspace(0, 1, 21)
     for _ in range(10):
         tr = JointTrajectory(lim, 1e-3, np.zeros(8))
         goal = rng.uniform(-2, 2, 8)
         for k in range(int(rng.integers(50, 400))):
             tr.update(goal * min(1, k / 300), np.zeros(8))
         p, v, a = tr.position, tr.velocity, tr.acceleration
-        out = np.empty((len(fr), 8))
-        brake_path(p, v, a, np.asarray(lim.a_max, float), np.asarray(lim.j_max, float), fr, out)
+        a_max, j_max = np.asarray(lim.a_max, float), np.asarray(lim.j_max, float)
         tr.stop()
         path = [p]
         while not tr.at_rest() and len(path) < 3000:
             path.append(tr.update().position)
         path = np.array(path)
-        idx = np.clip(np.round(fr * (len(path) - 1)).astype(int), 0, len(path) - 1)
-        assert np.abs(path[idx] - out).max() < 2e-3
-        assert np.abs(path[-1] - out[-1]).max() < 1e-9
+        # the closed form at Ruckig's own ticks
+        out = np.empty((len(path) - 1, 8))
+        T = max(brake_duration(v[i], a[i], a_max[i], j_max[i]) for i in range(8))
+        brake_path(p, v, a, a_max, j_max, np.arange(1, len(path)) * 1e-3 / T, out)
+        assert np.abs(path[1:] - out).max() < 1e-9
 
 
 def _servo(ctl, T, k0, n, bullet=None, every=5):

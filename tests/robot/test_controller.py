@@ -6,9 +6,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from robot.collision import TABLE, CollisionConfig
 from robot.controller import Controller, ControllerConfig, Mode
 from robot.errors import InvalidTarget
 from robot.safety import Status
+from tests.robot.bullet_clearance import BulletClearance
 
 DT_NS = 1_000_000
 
@@ -113,6 +115,8 @@ def test_workspace_clamp_keeps_the_tcp_in_the_box(arm):
 
 
 STRESS_SEEDS = (1234, 1235, 1236, 1237)  # 4 x 2.5 = 10 simulated minutes
+# with the link collision check (it triples a seed's time: two seeds keep the suite short)
+COLLISION_SEEDS = (1234, 1235)
 
 
 @pytest.mark.slow
@@ -122,9 +126,11 @@ def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm, 
     """Random reachable, unreachable, NaN and out-of-box targets, gaps, holds and far moves
     for 10 simulated minutes at 1 kHz, in four runs of fixed seeds (each its own xdist
     group: they run on every core): the commanded trajectory never breaks a position,
-    velocity, acceleration or jerk limit (checked by finite differences) and is always finite."""
+    velocity, acceleration or jerk limit (checked by finite differences) and is always finite;
+    with the collision check (5 of the 10 minutes), no link touches another, the table or
+    itself (Bullet's closest points every 10 ms, not the controller's coal model)."""
     rng = np.random.default_rng(seed)
-    cfg = ControllerConfig()
+    cfg = ControllerConfig(collision=CollisionConfig(enabled=seed in COLLISION_SEEDS))
     ctl = Controller(arm, arm.q_home(), cfg)
     n = 600_000 // len(STRESS_SEEDS)
     Q = np.empty((n, 7))
@@ -169,6 +175,17 @@ def test_randomized_stress_ten_simulated_minutes_no_limit_violation_no_nan(arm, 
     vel_fd = np.diff(Q, axis=0) / 1e-3
     assert np.all(np.abs(vel_fd) <= lim.v_max * (1 + 1e-6))
     assert ctl.status_counts[Status.OK] > 0 and ctl.status_counts[Status.STALE_INPUT] > 0
+    if not cfg.collision.enabled:
+        return
+    # random targets often lie in or beyond the table: the arm stopped for them, and no
+    # link came within reach of another, the table or itself
+    assert ctl.status_counts[Status.COLLISION] > 0
+    bullet = BulletClearance(str(arm.urdf_path), ctl.collision.probe.cm.pairs, (TABLE,))
+    try:
+        clearance = min(bullet.clearance(q, within=0.05)[0] for q in Q[::10])
+    finally:
+        bullet.close()
+    assert clearance >= 0.0, clearance
 
 
 def test_a_30hz_target_stream_is_followed_smoothly_and_its_noise_is_not_amplified(arm):

@@ -1,18 +1,5 @@
-"""Link collisions: every link against the table, the cell's fixed boxes and the other links.
-
-`CollisionModel` is Pinocchio's collision model of the URDF (coal: exact distances
-between the links' cylinders and boxes), with the pairs `urdf/iiwa14.srdf` leaves out
-(adjacent links, which touch at their joint) and the cell's obstacles as boxes fixed in
-the world. The fingers are not checked against the table and the obstacles: they meet
-the table and the parts when grasping by design, and the workspace box bounds the TCP
-(fingertips 1.5 cm below it). Links 0 and 1 are not checked against the obstacles:
-their distance to anything fixed in the world never changes.
-
-Two guards keep the arm off them. `ReferenceDamper` projects each tick's IK step so
-no pair closes faster than in proportion to its distance beyond `stop_m` (a velocity
-damper): the reference slows down, slides along an obstacle and can always move away.
-`BrakeGuard` watches the commanded arm, whose jerk-limited path is not the reference's:
-if braking now would end a closing pair inside `brake_m`, the controller brakes.
+"""Link collisions, the model: the checked pairs, their distances, gradients and levers
+(see `robot.collision`).
 """
 
 from __future__ import annotations
@@ -26,7 +13,6 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from robot.braking import brake_path
 from robot.model import FINGER_JOINTS, ArmModel
 
 _FINGERS = ("finger_left", "finger_right")
@@ -54,14 +40,9 @@ TABLE = Obstacle("table", (1.5, 1.8, 0.05), (0.35, 0.0, -0.025))  # robot.sim's 
 
 @dataclass(frozen=True)
 class CollisionConfig:
-    """Margins of the link collision check [m] and the cell's fixed boxes.
+    """Margins of the link collision check [m] and the cell's fixed boxes."""
 
-    Off by default for now: the random stress test still finds contacts after many
-    brake-and-resume cycles near the table (the brake's allowance adds up, and a
-    reference sliding along an obstacle sinks in by curvature); see docs/safety.md.
-    """
-
-    enabled: bool = False
+    enabled: bool = True
     stop_m: float = 0.02  # the IK reference never brings a pair closer than this
     influence_m: float = 0.10  # pairs closer than this limit the reference's approach speed
     rate_per_s: float = 5.0  # [1/s] approach speed <= rate x (distance - stop_m)
@@ -172,11 +153,17 @@ class CollisionModel:
     class Probe:
         """Distances and their gradients with data of its own (one per guard)."""
 
+        REFRESH = 200  # calls of `bounded` between two exact computations of every pair
+        FEW_PAIRS = 6  # more pairs than this to compute: all of them at once is cheaper
+
         def __init__(self, model: CollisionModel):
             self.cm = model
             self.data = model.model.createData()
             self.geom_data = pin.GeometryData(model.geom)
             self.q = None
+            self._low: np.ndarray | None = None  # lower bounds at _low_q (`bounded`)
+            self._low_q = np.zeros(model.model.nq)
+            self._age = 0
 
         def distances(self, q: np.ndarray) -> np.ndarray:
             """Every pair's distance at `q` [m]; the witness points are kept for `gradient`."""
@@ -191,8 +178,36 @@ class CollisionModel:
             """
             cm = self.cm
             pin.updateGeometryPlacements(cm.model, self.data, cm.geom, self.geom_data, q)
+            self.q = q
             return np.array([pin.computeDistance(cm.geom, self.geom_data, int(k)).min_distance
                              for k in pairs])
+
+        def bounded(self, q: np.ndarray, threshold) -> np.ndarray:
+            """Lower bounds on every pair's distance at `q` [m], exact (witness points too)
+            for each pair whose bound is below `threshold` (scalar or per pair).
+
+            The bounds come from the last call's by `CollisionModel.lever` (a pair's
+            distance changes by at most lever @ |dq|); on a path that moves a little each
+            tick only the pairs near the threshold are computed again (all of them every
+            REFRESH calls, or when more than FEW_PAIRS are).
+            """
+            if self._low is None or self._age >= self.REFRESH:
+                low = self.distances(q)
+                self._age = 0
+            else:
+                low = self._low - self.cm.lever @ np.abs(q - self._low_q)
+                need = np.flatnonzero(low < threshold)
+                if need.size > self.FEW_PAIRS:
+                    low = self.distances(q)
+                elif need.size:
+                    low[need] = self.some(q, need)
+                self._age += 1
+            self._low, self._low_q[:] = low, q
+            return low
+
+        def forget(self) -> None:
+            """The next `bounded` call computes every pair."""
+            self._low = None
 
         def gradient(self, k: int) -> np.ndarray:
             """d(distance of pair k)/dq at the last `distances` call [m/rad] (7,)."""
@@ -214,132 +229,3 @@ class CollisionModel:
         def jacobians(self) -> None:
             """Compute the joint Jacobians at the last `distances` configuration."""
             pin.computeJointJacobians(self.cm.model, self.data, self.q)
-
-
-class ReferenceDamper:
-    """The IK reference's velocity damper (Faverjon & Tournassoud 1987): the joint step of
-    every tick is projected so no pair closer than `influence_m` closes faster than
-    `rate_per_s` x (distance - stop_m); inside stop_m a pair may not close at all. Pairs
-    that open, and motion along an obstacle, are never limited.
-    """
-
-    def __init__(self, model: CollisionModel, config: CollisionConfig, q: np.ndarray, dt_s: float):
-        self.config, self.dt_s = config, dt_s
-        self.probe = CollisionModel.Probe(model)
-        self.stop, _ = model.margins(config)
-        self.reset(q)
-
-    def reset(self, q: np.ndarray) -> None:
-        """The reference jumped (a new mode starts from the commanded state)."""
-        self.d = self.probe.distances(np.array(q, dtype=float))
-
-    def constrain(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, int]:
-        """The step `dq` [rad] from `q` (the configuration of the last call) within the
-        damper; returns it and how many pairs bound it (0: unchanged).
-        """
-        cfg = self.config
-        active = np.flatnonzero(self.d < cfg.influence_m)
-        if active.size == 0:
-            return dq, 0
-        self.probe.jacobians()
-        grads = [self.probe.gradient(int(k)) for k in active]
-        rate = cfg.rate_per_s * self.dt_s
-        bounds = [-rate * max(float(self.d[k] - self.stop[k]), 0.0) for k in active]
-        bound_by = set()
-        dq = dq.copy()
-        for _ in range(4):  # alternating projections onto the half-spaces g . dq >= b
-            moved = False
-            for i, (g, b) in enumerate(zip(grads, bounds)):
-                c = float(g @ dq)
-                if c < b - 1e-12:
-                    gg = float(g @ g)
-                    if gg > 1e-12:
-                        dq += g * ((b - c) / gg)
-                        bound_by.add(i)
-                        moved = True
-            if not moved:
-                break
-        return dq, len(bound_by)
-
-    def accept(self, q_new: np.ndarray) -> None:
-        """The reference moved to `q_new`: distances there (for the next step)."""
-        self.d = self.probe.distances(q_new)
-
-
-class BrakeGuard:
-    """The commanded arm's brake: if braking from the commanded state, now, would take a
-    pair inside its floor anywhere on the way to rest, the controller brakes now (at the
-    latest one tick before that). The floor is `brake_m`; for a pair that starts a motion
-    near or inside it, 1 mm closer than it starts (at most half of the way to contact), so
-    an arm that braked near the table can move on without braking again at once. Known
-    flaw: over many brake-and-resume cycles that allowance adds up (why the check is off
-    by default).
-
-    The braking path is `robot.braking`'s (each axis on its own, as Ruckig brakes the
-    servo): its rest configuration is checked, and seven points on the way when a pair
-    there is within reach of its floor (`CollisionModel.lever`: how far a joint change can
-    move the pair's bodies together).
-    """
-
-    ALLOWANCE_M = 0.001
-    FEW_PAIRS = 6  # more pairs than this to check on the way: all of them at once is cheaper
-    FRACTIONS = np.array([1.0, 0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875])  # rest first
-
-    def __init__(self, model: CollisionModel, config: CollisionConfig, q: np.ndarray,
-                 a_max: np.ndarray, j_max: np.ndarray):
-        self.config = config
-        self.probe = CollisionModel.Probe(model)
-        self.stop, self.brake = model.margins(config)
-        self.lever = model.lever
-        self.a_max, self.j_max = np.asarray(a_max, float), np.asarray(j_max, float)
-        self._path = np.empty((len(self.FRACTIONS), len(self.a_max)))
-        self.samples = 0  # braking-path points checked beyond the rest configuration
-        self.reset(q)
-
-    def reset(self, q: np.ndarray) -> None:
-        """The commanded arm starts a new motion from `q` (at rest or not)."""
-        d = self.probe.distances(np.array(q, dtype=float))
-        # a pair near or inside its brake distance: its distance less the allowance, at
-        # most half of the way to contact, no deeper if it touches
-        own = np.where(d > 0.0, np.maximum(d - self.ALLOWANCE_M, 0.5 * d), d)
-        self.floor = np.where(d < self.brake + self.ALLOWANCE_M, np.minimum(own, self.brake),
-                              self.brake)
-
-    def near(self, q: np.ndarray) -> np.ndarray:
-        """Distances at `q` and which pairs are near or inside their brake distance."""
-        d = self.probe.distances(np.array(q, dtype=float))
-        return d, d < self.brake + self.ALLOWANCE_M
-
-    def safe(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> bool:
-        """Whether braking may wait: braking from this commanded state [rad, rad/s,
-        rad/s^2] keeps every pair outside its floor.
-        """
-        path = self._path
-        brake_path(q, dq, ddq, self.a_max, self.j_max, self.FRACTIONS, path)
-        d = self.probe.distances(path[0])
-        if (d < self.floor).any():
-            return False
-        reach = self.lever @ np.abs(path[0] - q)
-        within = np.flatnonzero(d - reach < self.floor)
-        if within.size == 0:
-            return True
-        floor = self.floor[within]
-        few = within.size <= self.FEW_PAIRS
-        for row in path[1:]:
-            self.samples += 1
-            d = self.probe.some(row, within) if few else self.probe.distances(row)[within]
-            if (d < floor).any():
-                return False
-        return True
-
-    def path_clear(self, q_from: np.ndarray, q_to: np.ndarray, step_rad: float = 0.02) -> bool:
-        """Whether the straight joint path keeps every pair out of `stop_m` (or no closer
-        than it starts, for a pair that starts inside).
-        """
-        n = max(int(np.ceil(np.abs(q_to - q_from).max() / step_rad)), 1)
-        d0 = self.probe.distances(q_from)
-        floor = np.minimum(d0, self.stop)
-        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
-            if (self.probe.distances(q_from + s * (q_to - q_from)) < floor - 1e-9).any():
-                return False
-        return True
