@@ -36,20 +36,34 @@ class ReferenceDamper:
     def constrain(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, int]:
         """The step `dq` [rad] from `q` (the configuration of the last call) within the
         damper; returns it and how many pairs bound it (0: unchanged).
+
+        A pair that the step cannot close by more than its bound allows, even at its
+        lever (`CollisionModel.lever`), needs no gradient; if the projection changes the
+        step, every pair within influence_m is taken into account.
         """
         cfg = self.config
         active = np.flatnonzero(self.d < cfg.influence_m)
         if active.size == 0:
             return dq, 0
-        self.probe.jacobians()
-        grads = [self.probe.gradient(int(k)) for k in active]
         rate = cfg.rate_per_s * self.dt_s
         # inside stop_m the bound turns positive: the pair is pushed back out (a bound of
         # 0 there lets a reference sliding along an obstacle sink in by curvature)
-        bounds = [-rate * float(self.d[k] - self.stop[k]) for k in active]
+        bounds = -rate * (self.d[active] - self.stop[active])
+        risky = self.probe.cm.lever[active] @ np.abs(dq) > -bounds
+        if not risky.any():
+            return dq, 0
+        self.probe.jacobians()
+        out, bound_by = self._project(active[risky], bounds[risky], dq)
+        if bound_by and not risky.all():
+            out, bound_by = self._project(active, bounds, dq)
+        return out, bound_by
+
+    def _project(self, pairs: np.ndarray, bounds: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, int]:
+        """Alternating projections of `dq` onto the half-spaces grad . dq >= bound."""
+        grads = [self.probe.gradient(int(k)) for k in pairs]
         bound_by = set()
         dq = dq.copy()
-        for _ in range(4):  # alternating projections onto the half-spaces g . dq >= b
+        for _ in range(4):
             moved = False
             for i, (g, b) in enumerate(zip(grads, bounds)):
                 c = float(g @ dq)
