@@ -12,6 +12,7 @@ agreeing). Every tick is recorded for the limit check and the Gantt chart.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -20,6 +21,7 @@ import pinocchio as pin
 
 from bridge.messages import TRAY_SLOTS, HandState, RobotState
 from robot.assembly import Job
+from robot.collision import Obstacle
 from robot.controller import Controller, ControllerConfig
 from robot.handover import (
     GRIP_OPEN,
@@ -57,7 +59,11 @@ class CellRobot:
         self.world, self.geo = world, geo or HandoverGeometry.default()
         self.arm = ArmModel()
         # fetch paths are smooth and fast: the joints follow them by velocity
-        self.cfg = ctrl_cfg or ControllerConfig(follow_velocity=True)
+        cfg = ctrl_cfg or ControllerConfig(follow_velocity=True)
+        fixtures = self._fixtures()
+        # the arm keeps off the trays and the feeder's stands as off the table
+        self.cfg = dataclasses.replace(cfg, collision=dataclasses.replace(
+            cfg.collision, obstacles=cfg.collision.obstacles + fixtures))
         q0 = self.arm.q_home()
         self.quat = pin.Quaternion(self.arm.fk(q0).rotation).coeffs()  # TCP pointing down
         self.ctl = Controller(self.arm, q0, self.cfg)
@@ -66,11 +72,8 @@ class CellRobot:
         # the arm's speed by the distance (a slow placing goes on beside a reaching hand)
         self.monitor = ProximityMonitor(self.arm, proximity or ProximityConfig(
             slow_m=0.40, stop_m=0.10, v_full_mps=1.0))
-        for sx, sy, sz in self.geo.slots.values():
-            world.add_fixture((0.14, 0.14, sz), (sx, sy, sz / 2))
-        if self.geo.feeder_z > 0:  # the feeder's shelf, one stand under each spot
-            for fx, fy in self.geo.feeder.values():
-                world.add_fixture((0.10, 0.10, self.geo.feeder_z), (fx, fy, self.geo.feeder_z / 2))
+        for box in fixtures:
+            world.add_fixture(box.size, box.centre)
         self.target = self.arm.fk(q0).translation.copy()
         # fetches as fast as the joints allow, with a margin for the straight TCP lines
         self.timing = timing or PathTiming(joint_speed=0.9 * self.arm.limits.v_max,
@@ -94,6 +97,16 @@ class CellRobot:
         # start at the wait pose
         self.runner = PathRunner([Segment("to_wait", self.target, np.array(self.geo.wait), 1.2,
                                           GRIP_OPEN)], self.cfg.dt_s)
+
+    def _fixtures(self) -> tuple[Obstacle, ...]:
+        """The trays, and the feeder's shelf (one stand under each spot), as boxes."""
+        geo = self.geo
+        boxes = [Obstacle(f"tray_{name}", (0.14, 0.14, sz), (sx, sy, sz / 2))
+                 for name, (sx, sy, sz) in geo.slots.items()]
+        if geo.feeder_z > 0:
+            boxes += [Obstacle(f"feeder_{c}", (0.10, 0.10, geo.feeder_z), (fx, fy, geo.feeder_z / 2))
+                      for c, (fx, fy) in geo.feeder.items()]
+        return tuple(boxes)
 
     @property
     def busy(self) -> bool:
